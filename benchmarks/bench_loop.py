@@ -1,0 +1,84 @@
+"""Closed-loop step rate over the raw ``mj_step`` rate of the same model, in one run.
+
+    python benchmarks/bench_loop.py [--seconds 20] [--timestep 0.001]
+
+Raw: ``mj_step`` with zero controls from quiet standing (the character sags but the
+cost per step is that of the same model and contacts). Full: the simulation loop with
+the standing controller, the recorder and a push. Both single-threaded, same process.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import mujoco
+import numpy as np
+
+from pushrecovery import Scenario
+from pushrecovery.api import make_controller
+from pushrecovery.body.character import make_character
+from pushrecovery.body.model import BodyConfig, PhysicsConfig
+from pushrecovery.push.push import PushConfig, resolve_push
+from pushrecovery.sim.config import SimConfig
+from pushrecovery.sim.simulation import Simulation
+
+
+def raw_rate(ch, n_steps: int) -> float:
+    d = ch.new_data()
+    t0 = time.perf_counter()
+    mujoco.mj_step(ch.model, d, nstep=n_steps)
+    return n_steps / (time.perf_counter() - t0)
+
+
+def raw_rate_held(ch, seconds: float) -> float:
+    """Raw stepping of the held standing pose: same ctrl as standing, never updated."""
+    d = ch.new_data()
+    n = int(seconds / ch.physics.timestep)
+    d.ctrl[:] = 0.0
+    t0 = time.perf_counter()
+    mujoco.mj_step(ch.model, d, nstep=n)
+    return n / (time.perf_counter() - t0)
+
+
+def full_rate(ch, seconds: float, controller: str) -> float:
+    scen = Scenario(
+        body=ch.body,
+        push=PushConfig(force=80, duration=0.4, angle=90),
+        sim=SimConfig(duration=seconds),
+        controller=controller,
+    )
+    push = resolve_push(scen.push, ch)
+    sim = Simulation(ch, make_controller(scen, ch), push, scen.sim)
+    t0 = time.perf_counter()
+    rec, ev = sim.run()
+    wall = time.perf_counter() - t0
+    assert ev.fall_time is None and ev.diverged_time is None, (ev.fall_reason, ev.diverged_reason)
+    return rec.time[-1] / ch.physics.timestep / wall
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--seconds", type=float, default=20.0)
+    ap.add_argument("--timestep", type=float, default=0.001)
+    ap.add_argument("--controller", default="standing")
+    ap.add_argument("--repeats", type=int, default=3)
+    a = ap.parse_args()
+    ch = make_character(BodyConfig(1.70, 70.0), PhysicsConfig(timestep=a.timestep))
+    n = int(a.seconds / a.timestep)
+    raws, fulls = [], []
+    for _ in range(a.repeats):
+        raws.append(raw_rate(ch, n))
+        fulls.append(full_rate(ch, a.seconds, a.controller))
+    raw, full = float(np.median(raws)), float(np.median(fulls))
+    print(
+        f"model: 1.70 m / 70 kg, timestep {a.timestep * 1e3:g} ms, controller {a.controller}, "
+        f"{a.seconds:g} s simulated, median of {a.repeats}"
+    )
+    print(f"raw mj_step (zero control):  {raw:10.0f} steps/s  ({raw * a.timestep:6.1f}x real time)")
+    print(f"full loop (ctrl + recorder): {full:10.0f} steps/s  ({full * a.timestep:6.1f}x real time)")
+    print(f"ratio full / raw:            {full / raw:10.3f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,5 @@
+"""``python -m pushrecovery`` is the CLI."""
+
+from pushrecovery.cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,125 @@
+"""The Python API: describe a scenario, run it, save what it produced.
+
+>>> from pushrecovery import BodyConfig, PushConfig, Scenario, simulate
+>>> result = simulate(Scenario(body=BodyConfig(1.70, 70.0),
+...                            push=PushConfig(force=120, duration=0.4, angle=90)))
+>>> result.summary["outcome"]
+'stood'
+>>> result.save("runs/example")            # summary, trajectory, model, plot, video
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from pushrecovery import __version__
+from pushrecovery.body.character import Character, make_character
+from pushrecovery.body.model import BodyConfig, PhysicsConfig
+from pushrecovery.control.standing import StandingController
+from pushrecovery.errors import PushRecoveryError, check_choice
+from pushrecovery.io.config_file import OutputConfig, check_keys, dataclass_from_mapping, read_toml
+from pushrecovery.push.push import Push, PushConfig, resolve_push
+from pushrecovery.sim.config import SimConfig
+from pushrecovery.sim.recording import Recording
+from pushrecovery.sim.simulation import RunEvents, Simulation
+from pushrecovery.sim.summary import summarize
+
+CONTROLLERS = ("standing",)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Everything that defines one run. ``push = None`` simulates quiet standing."""
+
+    body: BodyConfig = field(default_factory=BodyConfig)
+    push: PushConfig | None = None
+    sim: SimConfig = field(default_factory=SimConfig)
+    physics: PhysicsConfig = field(default_factory=PhysicsConfig)
+    controller: str = "standing"
+
+    def __post_init__(self) -> None:
+        check_choice("controller", self.controller, CONTROLLERS)
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain-data form (the ``inputs`` of ``summary.json``)."""
+        return {
+            "body": asdict(self.body),
+            "push": asdict(self.push) if self.push is not None else None,
+            "sim": asdict(self.sim),
+            "physics": asdict(self.physics),
+            "controller": self.controller,
+        }
+
+
+_SECTIONS = {"body": BodyConfig, "push": PushConfig, "sim": SimConfig, "physics": PhysicsConfig, "output": OutputConfig}
+
+
+def load_scenario(path: str | Path | None = None, overrides: dict[str, dict[str, Any]] | None = None):
+    """Scenario and OutputConfig from a TOML file, with ``overrides`` (per table) on top.
+
+    ``overrides`` maps table names to key/value pairs (the CLI's flags); ``None`` values
+    are ignored. Returns ``(scenario, output_config)``.
+    """
+    data: dict[str, Any] = read_toml(path) if path is not None else {}
+    where_file = f" of {path}" if path is not None else ""
+    check_keys(data, [*_SECTIONS, "controller"], f"the config file{where_file}")
+    merged: dict[str, dict[str, Any]] = {}
+    for name in _SECTIONS:
+        table = data.get(name, {})
+        if not isinstance(table, dict):
+            raise PushRecoveryError(f"[{name}]{where_file} must be a table, got {table!r}")
+        merged[name] = dict(table)
+    for name, table in (overrides or {}).items():
+        merged[name].update({k: v for k, v in table.items() if v is not None})
+    has_push = bool(merged["push"])
+    objs = {
+        name: dataclass_from_mapping(cls, merged[name], f"[{name}]{where_file}")
+        for name, cls in _SECTIONS.items()
+        if name != "push" or has_push
+    }
+    controller = data.get("controller", "standing")
+    scenario = Scenario(objs["body"], objs.get("push"), objs["sim"], objs["physics"], controller)
+    return scenario, objs["output"]
+
+
+@dataclass
+class Result:
+    """A finished run: the inputs, the recording, what happened and its summary."""
+
+    scenario: Scenario
+    character: Character
+    push: Push | None
+    recording: Recording
+    events: RunEvents
+    summary: dict[str, Any]
+
+    def save(self, out: str | Path, output: OutputConfig | None = None, progress: bool = False) -> Path:
+        """Write the run folder (see :func:`pushrecovery.io.run_folder.write_run`)."""
+        from pushrecovery.io.run_folder import write_run
+
+        return write_run(self, Path(out), output or OutputConfig(), progress=progress)
+
+
+def make_controller(scenario: Scenario, character: Character):
+    """The controller named by ``scenario.controller``."""
+    if scenario.controller == "standing":
+        return StandingController(character)
+    raise PushRecoveryError(f"unknown controller {scenario.controller!r}")  # pragma: no cover
+
+
+def simulate(scenario: Scenario | None = None, character: Character | None = None) -> Result:
+    """Build the character (unless given), run the scenario and summarise it."""
+    scenario = scenario or Scenario()
+    ch = character or make_character(scenario.body, scenario.physics)
+    push = resolve_push(scenario.push, ch) if scenario.push is not None else None
+    sim = Simulation(ch, make_controller(scenario, ch), push, scenario.sim)
+    rec, events = sim.run()
+    summary = summarize(rec, events, push, scenario.sim.rest_speed)
+    summary["inputs"] = scenario.as_dict()
+    summary["pushrecovery_version"] = __version__
+    return Result(scenario, ch, push, rec, events, summary)
+
+
+__all__ = ["Result", "Scenario", "load_scenario", "simulate"]

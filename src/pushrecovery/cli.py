@@ -1,0 +1,174 @@
+"""Command-line interface: ``pushrecovery <command> [options]``.
+
+Each subcommand is a thin call into the library. Errors a user can cause are printed as
+one line (``pushrecovery: error: ...``) with exit status 2 and no traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from pushrecovery.errors import PushRecoveryError
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # argparse's own errors: also one line, status 2
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _number(text: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+
+
+def _add_body_args(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("body")
+    g.add_argument("--height", type=_number, help="standing height [m] (1.40-2.10, default 1.70)")
+    g.add_argument("--mass", type=_number, help="body mass [kg] (30-200, BMI 10-60, default 70)")
+    g.add_argument("--friction", type=_number, help="foot-floor friction coefficient (default 0.8)")
+    g.add_argument(
+        "--no-leg-contact",
+        dest="leg_contact",
+        action="store_const",
+        const=False,
+        help="let the legs pass through each other",
+    )
+
+
+def _add_push_args(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("push")
+    x = g.add_mutually_exclusive_group()
+    x.add_argument("--force", type=_number, help="peak push force [N]")
+    x.add_argument("--impulse", type=_number, help="push impulse [N·s] (instead of --force)")
+    g.add_argument("--duration", type=_number, help="push duration [s]")
+    g.add_argument("--angle", type=_number, help="push direction [deg]: 90 from behind, 0/180 lateral")
+    g.add_argument("--start", type=_number, help="push onset [s] (default 1.0)")
+    g.add_argument("--profile", help="rectangle, triangle (default), half-sine or file")
+    g.add_argument("--force-file", dest="file", help="CSV force series (one value in N per sample)")
+    g.add_argument("--sample-rate", type=_number, help="sample rate of --force-file [Hz] (default 200)")
+    g.add_argument("--push-body", dest="body", help="body pushed (default thorax)")
+    g.add_argument(
+        "--push-height",
+        dest="point_height",
+        type=_number,
+        help="height of the point of application above the floor [m]",
+    )
+
+
+def _add_sim_args(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("simulation")
+    g.add_argument("--sim-duration", dest="sim_duration", type=_number, help="simulated time [s] (default 5)")
+    g.add_argument("--timestep", type=_number, help="physics timestep [s] (default 0.001)")
+    g.add_argument(
+        "--control-period",
+        dest="control_period",
+        type=_number,
+        help="control period [s], a multiple of the timestep (default 0.005)",
+    )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from pushrecovery import __version__
+
+    parser = _Parser(prog="pushrecovery", description="Physical simulation of balance recovery after a push.")
+    parser.add_argument("--version", action="version", version=f"pushrecovery {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    s = sub.add_parser("simulate", help="simulate one push and write its summary, trajectory, plot and video")
+    s.add_argument("--config", help="scenario TOML file ([body], [push], [sim], [physics], [output])")
+    _add_body_args(s)
+    _add_push_args(s)
+    _add_sim_args(s)
+    s.add_argument("--out", required=True, help="output folder")
+    s.add_argument("--no-video", dest="video", action="store_const", const=False, help="skip the MP4")
+    s.add_argument("--no-plots", dest="plots", action="store_const", const=False, help="skip the PNG")
+    s.add_argument("--fps", type=_number, help="video frame rate (default 30)")
+    s.add_argument("--quiet", action="store_true", help="no progress bar, no summary on stdout")
+
+    m = sub.add_parser("model", help="export the generated MuJoCo model (MJCF)")
+    _add_body_args(m)
+    m.add_argument("--out", required=True, help="output .xml file")
+    return parser
+
+
+def _cmd_simulate(args) -> int:
+    from pushrecovery.api import load_scenario, simulate
+    from pushrecovery.io.run_folder import check_writable
+
+    overrides = {
+        "body": {"height": args.height, "mass": args.mass, "friction": args.friction, "leg_contact": args.leg_contact},
+        "push": {
+            "force": args.force,
+            "impulse": args.impulse,
+            "duration": args.duration,
+            "angle": args.angle,
+            "start": args.start,
+            "profile": args.profile,
+            "file": args.file,
+            "sample_rate": args.sample_rate,
+            "body": args.body,
+            "point_height": args.point_height,
+        },
+        "sim": {"duration": args.sim_duration, "control_period": args.control_period},
+        "physics": {"timestep": args.timestep},
+        "output": {"video": args.video, "plots": args.plots, "fps": args.fps},
+    }
+    if args.profile == "file" and args.force is None and args.impulse is None:
+        pass
+    elif args.impulse is not None:
+        overrides["push"]["force"] = None
+    scenario, output = load_scenario(args.config, overrides)
+    out = Path(args.out)
+    check_writable(out)
+    result = simulate(scenario)
+    result.save(out, output, progress=not args.quiet and sys.stderr.isatty())
+    if not args.quiet:
+        s = {k: v for k, v in result.summary.items() if k not in ("inputs", "steps")}
+        print(json.dumps(s, indent=2))
+        print(f"wrote {out}/")
+    return 0
+
+
+def _cmd_model(args) -> int:
+    from pushrecovery.body.model import BodyConfig, model_xml
+    from pushrecovery.io.config_file import dataclass_from_mapping
+
+    fields = {"height": args.height, "mass": args.mass, "friction": args.friction, "leg_contact": args.leg_contact}
+    body = dataclass_from_mapping(BodyConfig, {k: v for k, v in fields.items() if v is not None}, "the options")
+    out = Path(args.out)
+    from pushrecovery.io.run_folder import _first_existing_parent
+
+    parent = out.parent if out.parent.exists() else _first_existing_parent(out.parent)
+    import os
+
+    if out.is_dir() or not parent.is_dir() or not os.access(parent, os.W_OK):
+        raise PushRecoveryError(f"cannot write model file {str(out)!r}: its folder is missing or not writable")
+    text = model_xml(body)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(f".{out.name}.partial")
+    tmp.write_text(text)
+    tmp.replace(out)
+    print(f"wrote {out}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        if args.command == "simulate":
+            return _cmd_simulate(args)
+        if args.command == "model":
+            return _cmd_model(args)
+    except PushRecoveryError as exc:
+        print(f"pushrecovery: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("pushrecovery: interrupted", file=sys.stderr)
+        return 130
+    return 1  # pragma: no cover

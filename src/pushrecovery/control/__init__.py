@@ -1,0 +1,1 @@
+"""Controllers: joint PD, Jacobian-transpose terms, and the standing controller."""

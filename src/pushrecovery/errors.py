@@ -1,0 +1,60 @@
+"""The package's single exception type.
+
+Every error that a user can cause (a bad number, an unknown key, a malformed file, an
+unwritable folder) is raised as :class:`PushRecoveryError` with a one-line message that
+names the offending value and what is allowed. The CLI prints that line and exits with
+status 2; library callers can catch the one type.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+
+
+class PushRecoveryError(ValueError):
+    """A user-facing error: bad input, bad file or bad configuration."""
+
+
+def check_finite(name: str, value: float) -> float:
+    """Return ``value`` as float, or raise if it is NaN, infinite or not a number."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise PushRecoveryError(f"{name} must be a number, got {value!r}") from None
+    if not math.isfinite(v):
+        raise PushRecoveryError(f"{name} must be a finite number, got {value!r}")
+    return v
+
+
+def check_range(
+    name: str,
+    value: float,
+    lo: float | None = None,
+    hi: float | None = None,
+    *,
+    unit: str = "",
+    lo_open: bool = False,
+) -> float:
+    """Check ``lo <= value <= hi`` (``lo < value`` when ``lo_open``) and return it."""
+    v = check_finite(name, value)
+    u = f" {unit}" if unit else ""
+    bad_lo = lo is not None and (v <= lo if lo_open else v < lo)
+    bad_hi = hi is not None and v > hi
+    if bad_lo or bad_hi:
+        if lo is not None and hi is not None:
+            allowed = f"between {lo:g} and {hi:g}{u}"
+        elif lo is not None:
+            allowed = f"{'greater than' if lo_open else 'at least'} {lo:g}{u}"
+        else:
+            allowed = f"at most {hi:g}{u}"
+        raise PushRecoveryError(f"{name} = {value!r}{u} is out of range: must be {allowed}")
+    return v
+
+
+def check_choice(name: str, value: str, allowed: Iterable[str]) -> str:
+    """Check that ``value`` is one of ``allowed``."""
+    allowed = list(allowed)
+    if value not in allowed:
+        raise PushRecoveryError(f"unknown {name} {value!r}: allowed are {', '.join(allowed)}")
+    return value

@@ -1,0 +1,1 @@
+"""Files: configuration (TOML), trajectories (CSV), summaries (JSON), run folders."""

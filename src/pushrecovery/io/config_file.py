@@ -1,0 +1,94 @@
+"""Load frozen configuration dataclasses from TOML, failing loudly on unknown keys.
+
+A scenario file has up to five tables: ``[body]``, ``[push]``, ``[sim]``, ``[physics]``
+and ``[output]``, whose keys are the fields of :class:`~pushrecovery.body.model.BodyConfig`,
+:class:`~pushrecovery.push.push.PushConfig`, :class:`~pushrecovery.sim.config.SimConfig`,
+:class:`~pushrecovery.body.model.PhysicsConfig` and :class:`OutputConfig`. Any other
+table or key is an error that names it and lists the known ones.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+import typing
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from pushrecovery.errors import PushRecoveryError, check_range
+
+
+@dataclass(frozen=True)
+class OutputConfig:
+    """What a run writes besides the summary and trajectory.
+
+    Attributes:
+        video: render the MP4.
+        plots: draw the PNG plots.
+        fps: video frame rate [1/s].
+        width, height: video size [pixels] (multiples of 16).
+    """
+
+    video: bool = True
+    plots: bool = True
+    fps: float = 30.0
+    width: int = 640
+    height: int = 480
+
+    def __post_init__(self) -> None:
+        check_range("video fps", self.fps, 1.0, 240.0, unit="1/s")
+        for name in ("width", "height"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or isinstance(v, bool) or v < 64 or v > 1920 or v % 16:
+                raise PushRecoveryError(f"video {name} = {v!r} pixels: must be a multiple of 16 between 64 and 1920")
+
+
+def read_toml(path: str | Path) -> dict[str, Any]:
+    """Parse a TOML file; errors name the file and the problem."""
+    p = Path(path)
+    try:
+        with p.open("rb") as fh:
+            return tomllib.load(fh)
+    except OSError as exc:
+        raise PushRecoveryError(f"cannot read config file {str(p)!r}: {exc.strerror or exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise PushRecoveryError(f"{p}: not valid TOML: {exc}") from None
+
+
+def check_keys(mapping: dict[str, Any], known: typing.Iterable[str], where: str) -> None:
+    """Raise on the first key of ``mapping`` not in ``known``."""
+    known = list(known)
+    for key in mapping:
+        if key not in known:
+            raise PushRecoveryError(f"unknown key {key!r} in {where}: known keys are {', '.join(known)}")
+
+
+def dataclass_from_mapping(cls, mapping: dict[str, Any], where: str):
+    """Instantiate the frozen dataclass ``cls`` from ``mapping`` with strict keys and types."""
+    if not isinstance(mapping, dict):
+        raise PushRecoveryError(f"{where} must be a table of keys, got {mapping!r}")
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    check_keys(mapping, fields, where)
+    hints = typing.get_type_hints(cls)
+    for key, value in mapping.items():
+        _check_type(key, value, hints[key], where)
+    return cls(**mapping)
+
+
+def _check_type(key: str, value: Any, hint, where: str) -> None:
+    args = typing.get_args(hint)
+    allowed = set(args) if args else {hint}
+    if value is None and type(None) in allowed:
+        return
+    if bool in allowed:
+        if not isinstance(value, bool):
+            raise PushRecoveryError(f"{key} in {where} must be true or false, got {value!r}")
+        return
+    if str in allowed:
+        if not isinstance(value, str):
+            raise PushRecoveryError(f"{key} in {where} must be a string, got {value!r}")
+        return
+    if float in allowed or int in allowed:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise PushRecoveryError(f"{key} in {where} must be a number, got {value!r}")

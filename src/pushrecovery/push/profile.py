@@ -1,0 +1,139 @@
+"""Force-time profiles of a push, normalised to unit peak over unit duration.
+
+A profile is a shape s(u) on u = (t - t_start) / duration in [0, 1] with max s = 1, and
+its cumulative integral S(u) = int_0^u s. The push force is F(t) = F_peak s(u), so the
+impulse is J = F_peak · duration · S(1). The simulation applies, over each control
+interval [t0, t1], the mean force F_peak · duration · (S(u1) - S(u0)) / (t1 - t0): the
+applied impulse equals the requested one to rounding, whatever the alignment.
+
+Shapes: ``rectangle`` (S(1) = 1), ``triangle`` (peak at mid-push, S(1) = 1/2),
+``half-sine`` (S(1) = 2/pi), and ``file``: a measured series, one force value per
+sample at a given sample rate, linearly interpolated and scaled to unit peak.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from pushrecovery.errors import PushRecoveryError
+
+PROFILES = ("rectangle", "triangle", "half-sine", "file")
+
+
+@dataclass(frozen=True)
+class Profile:
+    """A unit-peak shape; evaluate with :meth:`value` and :meth:`cumulative`."""
+
+    kind: str
+    samples: np.ndarray | None = field(default=None, repr=False)  # file: (n,) unit-peak
+
+    def value(self, u: np.ndarray | float) -> np.ndarray:
+        """s(u) [-], zero outside [0, 1]."""
+        u = np.asarray(u, float)
+        inside = (u >= 0.0) & (u <= 1.0)
+        if self.kind == "rectangle":
+            s = np.ones_like(u)
+        elif self.kind == "triangle":
+            s = 1.0 - np.abs(2.0 * u - 1.0)
+        elif self.kind == "half-sine":
+            s = np.sin(np.pi * np.clip(u, 0, 1))
+        else:
+            x = np.linspace(0.0, 1.0, len(self.samples))
+            s = np.interp(u, x, self.samples)
+        return np.where(inside, s, 0.0)
+
+    def cumulative(self, u: np.ndarray | float) -> np.ndarray:
+        """S(u) = int_0^u s [-], constant outside [0, 1]."""
+        u = np.clip(np.asarray(u, float), 0.0, 1.0)
+        if self.kind == "rectangle":
+            return u
+        if self.kind == "triangle":
+            return np.where(u <= 0.5, u**2, 0.5 - (1.0 - u) ** 2)
+        if self.kind == "half-sine":
+            return (1.0 - np.cos(np.pi * u)) / np.pi
+        x = np.linspace(0.0, 1.0, len(self.samples))
+        seg = np.concatenate([[0.0], np.cumsum(0.5 * (self.samples[1:] + self.samples[:-1]) * np.diff(x))])
+        i = np.clip(np.searchsorted(x, u, side="right") - 1, 0, len(x) - 2)
+        du = u - x[i]
+        slope = (self.samples[i + 1] - self.samples[i]) / (x[i + 1] - x[i])
+        return seg[i] + self.samples[i] * du + 0.5 * slope * du**2
+
+    @property
+    def area(self) -> float:
+        """S(1): impulse per unit peak force and unit duration [-]."""
+        return float(self.cumulative(1.0))
+
+
+def standard_profile(kind: str) -> Profile:
+    """One of the analytic shapes."""
+    if kind not in PROFILES[:3]:
+        raise PushRecoveryError(f"unknown profile {kind!r}: allowed are {', '.join(PROFILES)}")
+    return Profile(kind)
+
+
+@dataclass(frozen=True)
+class ForceSeries:
+    """A measured force series: values [N] sampled at ``rate`` [Hz]."""
+
+    values: np.ndarray
+    rate: float
+    path: str = ""
+
+    @property
+    def duration(self) -> float:
+        """Length of the series [s]."""
+        return (len(self.values) - 1) / self.rate
+
+    @property
+    def peak(self) -> float:
+        """Peak force [N]."""
+        return float(np.max(self.values))
+
+    def profile(self) -> Profile:
+        """Unit-peak shape of the series."""
+        return Profile("file", self.values / self.peak)
+
+
+def read_force_series(path: str | Path, rate: float) -> ForceSeries:
+    """Read a CSV with one force value [N] per sample (one per line or one row).
+
+    Blank lines are skipped; an optional first line that is not a number is taken as a
+    header. Raises :class:`PushRecoveryError` naming the file, line and value on any
+    malformed content, and when the series has fewer than 2 samples, a negative, NaN or
+    infinite value, or no positive value.
+    """
+    from pushrecovery.errors import check_range
+
+    check_range("force sample rate", rate, 0.0, 1e6, unit="Hz", lo_open=True)
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except OSError as exc:
+        raise PushRecoveryError(f"cannot read force file {str(p)!r}: {exc.strerror or exc}") from None
+    vals: list[float] = []
+    rows = list(csv.reader(text.splitlines()))
+    for ln, row in enumerate(rows, start=1):
+        cells = [c.strip() for c in row if c.strip() != ""]
+        for cell in cells:
+            try:
+                v = float(cell)
+            except ValueError:
+                if ln == 1 and not vals:
+                    break  # header line
+                raise PushRecoveryError(
+                    f"{p}: line {ln}: {cell!r} is not a number (expected one force value in N per sample)"
+                ) from None
+            if not math.isfinite(v) or v < 0:
+                raise PushRecoveryError(f"{p}: line {ln}: force {cell!r} must be a finite value >= 0 N")
+            vals.append(v)
+    if len(vals) < 2:
+        raise PushRecoveryError(f"{p}: holds {len(vals)} force sample(s): need at least 2")
+    arr = np.array(vals)
+    if arr.max() <= 0:
+        raise PushRecoveryError(f"{p}: every force sample is 0: need a positive peak")
+    return ForceSeries(arr, float(rate), str(p))

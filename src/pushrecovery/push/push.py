@@ -1,0 +1,201 @@
+"""The push: an external horizontal force on one body, at a chosen height.
+
+Direction convention (that of the human trial data): the angle theta is measured in
+the horizontal plane; 90 deg is a push from behind (the body is driven forward, +y),
+0 and 180 deg are the two lateral pushes, driving the CoM to -x and +x. The force
+direction is therefore d = (-cos theta, sin theta, 0).
+
+The force acts at a point fixed to the body: on its vertical axis at ``point_height``
+above the floor in the standing pose. MuJoCo's ``xfrc_applied`` acts at the body CoM, so
+the moment (p - c) x F of the offset is added. This is the only force besides gravity
+and contacts that acts on the character.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pushrecovery.errors import PushRecoveryError, check_choice, check_finite, check_range
+from pushrecovery.push.profile import PROFILES, ForceSeries, Profile, standard_profile
+
+
+@dataclass(frozen=True)
+class PushConfig:
+    """What the push is. Give ``force`` (peak [N]) or ``impulse`` [N·s], not both.
+
+    Attributes:
+        force: peak force [N]. With neither force nor impulse and a file profile, the
+            file's own values are used.
+        impulse: total impulse [N·s]; the peak follows from the profile's area.
+        duration: push duration [s]; for a file profile without it, the file's length.
+        angle: horizontal direction [deg], 90 = from behind (see module docstring).
+        start: push onset [s], after the settle phase.
+        profile: one of rectangle, triangle, half-sine, file.
+        file: force series CSV (one value per sample) for ``profile = "file"``.
+        sample_rate: the file's sample rate [Hz].
+        body: body pushed.
+        point_height: height of the point of application above the floor, standing
+            pose [m]; ``None``: 0.05 H above the thorax centre (the experiment's pole).
+    """
+
+    force: float | None = 120.0
+    impulse: float | None = None
+    duration: float | None = 0.4
+    angle: float = 90.0
+    start: float = 1.0
+    profile: str = "triangle"
+    file: str | None = None
+    sample_rate: float = 200.0
+    body: str = "thorax"
+    point_height: float | None = None
+
+    def __post_init__(self) -> None:
+        check_choice("profile", self.profile, PROFILES)
+        if self.force is not None and self.impulse is not None:
+            raise PushRecoveryError(
+                f"give the push as peak force or as impulse, not both (force={self.force!r}, impulse={self.impulse!r})"
+            )
+        if self.force is not None:
+            check_range("push force", self.force, 0.0, 5000.0, unit="N")
+        if self.impulse is not None:
+            check_range("push impulse", self.impulse, 0.0, 2000.0, unit="N·s")
+        if self.duration is not None:
+            check_range("push duration", self.duration, 0.0, 60.0, unit="s", lo_open=True)
+        elif self.profile != "file":
+            raise PushRecoveryError(f"push duration is required for the {self.profile!r} profile")
+        check_finite("push angle", self.angle)
+        check_range("push start", self.start, 0.0, None, unit="s")
+        if self.profile == "file" and not self.file:
+            raise PushRecoveryError("profile 'file' needs a force file (--force-file PATH)")
+        if self.profile != "file" and self.file:
+            raise PushRecoveryError(f"a force file was given but the profile is {self.profile!r}: use profile 'file'")
+        if self.point_height is not None:
+            check_range("push point height", self.point_height, 0.0, None, unit="m", lo_open=True)
+
+
+@dataclass(frozen=True)
+class Push:
+    """A resolved push: shape, peak [N], duration [s], onset [s], direction, point.
+
+    Build with :func:`resolve_push`. ``local_point`` is the point of application in the
+    pushed body's frame [m].
+    """
+
+    profile: Profile
+    peak: float
+    duration: float
+    start: float
+    direction: np.ndarray  # (3,) unit, horizontal
+    body: int
+    local_point: np.ndarray  # (3,)
+    angle: float
+
+    @property
+    def impulse(self) -> float:
+        """Requested impulse J = peak · duration · S(1) [N·s]."""
+        return self.peak * self.duration * self.profile.area
+
+    @property
+    def end(self) -> float:
+        """Push end time [s]."""
+        return self.start + self.duration
+
+    def force_at(self, t: np.ndarray | float) -> np.ndarray:
+        """Force magnitude F(t) [N]."""
+        return self.peak * self.profile.value((np.asarray(t) - self.start) / self.duration)
+
+    def mean_force(self, t0: float, t1: float) -> float:
+        """Mean force magnitude over [t0, t1] [N]: exact impulse / (t1 - t0)."""
+        c = self.profile.cumulative((np.array([t0, t1]) - self.start) / self.duration)
+        return float(self.peak * self.duration * (c[1] - c[0]) / (t1 - t0))
+
+
+def direction_vector(angle_deg: float) -> np.ndarray:
+    """Unit push direction (3,) for the data's angle convention (90 deg = from behind)."""
+    a = np.deg2rad(angle_deg)
+    return np.array([-np.cos(a), np.sin(a), 0.0])
+
+
+def resolve_push(cfg: PushConfig, character, series: ForceSeries | None = None) -> Push:
+    """Turn a :class:`PushConfig` into a :class:`Push` for ``character``.
+
+    ``series`` is the force file already read (profile 'file').
+    """
+    if cfg.profile == "file":
+        if series is None:
+            from pushrecovery.push.profile import read_force_series
+
+            series = read_force_series(cfg.file, cfg.sample_rate)
+        profile = series.profile()
+        duration = cfg.duration if cfg.duration is not None else series.duration
+        if cfg.force is None and cfg.impulse is None:
+            peak = series.peak
+        elif cfg.force is not None:
+            peak = cfg.force
+        else:
+            peak = cfg.impulse / (duration * profile.area)
+    else:
+        profile = standard_profile(cfg.profile)
+        duration = cfg.duration
+        if cfg.force is None and cfg.impulse is None:
+            raise PushRecoveryError("give the push as peak force (--force N) or impulse (--impulse N·s)")
+        peak = cfg.force if cfg.force is not None else cfg.impulse / (duration * profile.area)
+    bid = character.body_id(cfg.body)
+    m = character.model
+    d = character.new_data()
+    lo, hi = body_vertical_extent(character, bid, d)
+    from pushrecovery.body.model import default_push_height
+
+    z = cfg.point_height if cfg.point_height is not None else default_push_height(character.body.height)
+    if not lo <= z <= hi:
+        raise PushRecoveryError(
+            f"push point height {z:g} m is outside the {cfg.body} ({lo:.3f}-{hi:.3f} m above the floor when standing)"
+        )
+    world = np.array([d.xpos[bid][0], d.xpos[bid][1], z])
+    local = d.xmat[bid].reshape(3, 3).T @ (world - d.xpos[bid])
+    del m
+    return Push(
+        profile,
+        float(peak),
+        float(duration),
+        float(cfg.start),
+        direction_vector(cfg.angle),
+        int(bid),
+        local,
+        float(cfg.angle),
+    )
+
+
+def body_vertical_extent(character, body: int, data) -> tuple[float, float]:
+    """Lowest and highest z [m] of ``body``'s collision geoms in the pose of ``data``."""
+    import mujoco
+
+    m = character.model
+    zs = []
+    for g in range(m.ngeom):
+        if m.geom_bodyid[g] != body or m.geom_contype[g] == 0:
+            continue
+        c = data.geom_xpos[g]
+        if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX:
+            half = np.abs(data.geom_xmat[g].reshape(3, 3)) @ m.geom_size[g]
+            zs += [c[2] - half[2], c[2] + half[2]]
+        else:
+            r, hl = m.geom_size[g][0], m.geom_size[g][1]
+            zs += [c[2] - hl - r, c[2] + hl + r]
+    return float(min(zs)), float(max(zs))
+
+
+def apply_push(push: Push, data, t0: float, t1: float) -> np.ndarray:
+    """Write the push of interval [t0, t1] into ``data.xfrc_applied``; return force (3,) [N].
+
+    The force is the interval's mean (exact impulse); the torque is (p - c) x F for the
+    application point p and the body CoM c of the current state.
+    """
+    f = push.mean_force(t0, t1) * push.direction
+    b = push.body
+    p = data.xpos[b] + data.xmat[b].reshape(3, 3) @ push.local_point
+    data.xfrc_applied[b, :3] = f
+    data.xfrc_applied[b, 3:] = np.cross(p - data.xipos[b], f)
+    return f

@@ -1,0 +1,47 @@
+"""Run options: how long, at which control rate, and how outcomes are judged."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from pushrecovery.errors import PushRecoveryError, check_range
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Simulation loop options.
+
+    Attributes:
+        duration: simulated time [s] (the reference trials last 5 s).
+        control_period: controller period [s]; an integer multiple of the physics step.
+        settle: quiet standing before any push may start [s].
+        fall_com_fraction: a fall is declared when the CoM drops below this fraction
+            of its standing height [-] (or a body other than the feet touches the floor).
+        rest_speed: horizontal CoM speed under which the body is at rest [m/s].
+        after_fall: time simulated after a fall before the run stops [s].
+    """
+
+    duration: float = 5.0
+    control_period: float = 0.005
+    settle: float = 0.5
+    fall_com_fraction: float = 0.7
+    rest_speed: float = 0.05
+    after_fall: float = 1.0
+
+    def __post_init__(self) -> None:
+        check_range("simulation duration", self.duration, 0.0, 600.0, unit="s", lo_open=True)
+        check_range("control period", self.control_period, 1e-4, 0.1, unit="s")
+        check_range("settle time", self.settle, 0.0, None, unit="s")
+        check_range("fall CoM fraction", self.fall_com_fraction, 0.0, 1.0, lo_open=True)
+        check_range("rest speed", self.rest_speed, 0.0, None, unit="m/s", lo_open=True)
+        check_range("after-fall time", self.after_fall, 0.0, None, unit="s")
+
+
+def substeps(control_period: float, timestep: float) -> int:
+    """Physics steps per control tick; raise unless the ratio is an integer."""
+    n = round(control_period / timestep)
+    if n < 1 or abs(n * timestep - control_period) > 1e-9 * max(control_period, 1.0):
+        raise PushRecoveryError(
+            f"control period {control_period:g} s must be an integer multiple of the physics timestep {timestep:g} s"
+        )
+    return n

@@ -1,0 +1,117 @@
+"""Outcome and summary of a run, computed from the recording alone.
+
+Definitions (all documented in the README's summary table):
+
+* a *step* is a foot leaving the floor for at least ``min_air`` seconds and landing at
+  least ``min_length`` metres (horizontally) from where it lifted off;
+* ``outcome``: ``diverged`` (NaN or a MuJoCo warning), else ``fell`` (a body other than a
+  foot touched the floor, or the CoM dropped below the fall height), else ``stepped``
+  (at least one step), else ``stood``;
+* ``peak_com_speed_m_s``: maximum horizontal CoM speed from the push onset on;
+* ``final_com_displacement_m``: horizontal CoM displacement from push onset to the end;
+* ``time_to_rest_s``: time from push onset until the horizontal CoM speed falls below
+  the rest speed for good (``null`` if never, or after a fall).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pushrecovery.sim.recording import Recording
+
+
+@dataclass(frozen=True)
+class StepEvent:
+    """One step: foot (0 right, 1 left), lift-off and touch-down times [s], length [m]."""
+
+    foot: int
+    liftoff: float
+    touchdown: float
+    length: float
+
+
+def detect_steps(rec: Recording, min_air: float = 0.03, min_length: float = 0.03) -> list[StepEvent]:
+    """Steps found in the foot contact flags and sole positions, in time order."""
+    out: list[StepEvent] = []
+    for f in range(2):
+        c = rec.foot_contact[:, f]
+        k, n = 0, rec.n
+        while k < n:
+            if c[k]:
+                k += 1
+                continue
+            start = k
+            while k < n and not c[k]:
+                k += 1
+            if k >= n or start == 0:
+                continue  # still in the air at the end, or never grounded before
+            air = rec.time[k] - rec.time[start]
+            dx = rec.foot_pos[k, f, :2] - rec.foot_pos[start - 1, f, :2]
+            length = float(np.hypot(*dx))
+            if air >= min_air and length >= min_length:
+                out.append(StepEvent(f, float(rec.time[start]), float(rec.time[k]), length))
+    return sorted(out, key=lambda s: s.liftoff)
+
+
+def time_to_rest(rec: Recording, t0: float, rest_speed: float) -> float | None:
+    """Seconds from ``t0`` until the horizontal CoM speed stays below ``rest_speed``."""
+    speed = np.hypot(rec.com_vel[:, 0], rec.com_vel[:, 1])
+    moving = np.flatnonzero((speed >= rest_speed) & (rec.time >= t0))
+    if moving.size == 0:
+        return 0.0
+    last = moving[-1]
+    if last >= rec.n - 1:
+        return None
+    return float(rec.time[last + 1] - t0)
+
+
+def summarize(rec: Recording, events, push, rest_speed: float) -> dict:
+    """The summary dictionary (``summary.json`` minus the inputs)."""
+    t0 = push.start if push is not None else 0.0
+    k0 = int(np.searchsorted(rec.time, t0 - 1e-12))
+    k0 = min(k0, rec.n - 1)
+    after = slice(k0, rec.n)
+    speed = np.hypot(rec.com_vel[after, 0], rec.com_vel[after, 1])
+    disp = rec.com[-1, :2] - rec.com[k0, :2]
+    steps = detect_steps(rec)
+    if events.diverged_time is not None:
+        outcome = "diverged"
+    elif events.fall_time is not None:
+        outcome = "fell"
+    elif steps:
+        outcome = "stepped"
+    else:
+        outcome = "stood"
+    rest = None if outcome in ("fell", "diverged") else time_to_rest(rec, t0, rest_speed)
+    along = float(disp @ push.direction[:2]) if push is not None else 0.0
+    return {
+        "outcome": outcome,
+        "n_steps": len(steps),
+        "peak_com_speed_m_s": float(speed.max()) if speed.size else 0.0,
+        "final_com_displacement_m": float(np.hypot(*disp)),
+        "final_com_displacement_x_m": float(disp[0]),
+        "final_com_displacement_y_m": float(disp[1]),
+        "final_com_displacement_along_push_m": along,
+        "time_to_rest_s": rest,
+        "first_step_onset_s": (steps[0].liftoff - t0) if steps else None,
+        "steps": [
+            {
+                "foot": ("right", "left")[s.foot],
+                "liftoff_s": s.liftoff,
+                "touchdown_s": s.touchdown,
+                "length_m": s.length,
+            }
+            for s in steps
+        ],
+        "fall_time_s": events.fall_time,
+        "fall_reason": events.fall_reason,
+        "diverged_time_s": events.diverged_time,
+        "diverged_reason": events.diverged_reason,
+        "mujoco_warnings": events.warnings or {},
+        "push_impulse_requested_Ns": push.impulse if push is not None else 0.0,
+        "push_impulse_applied_Ns": events.applied_impulse,
+        "push_peak_force_N": push.peak if push is not None else 0.0,
+        "simulated_time_s": float(rec.time[-1]) if rec.n else 0.0,
+    }

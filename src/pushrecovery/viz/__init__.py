@@ -1,0 +1,1 @@
+"""Plots and videos, drawn from recorded state only (never inside the control loop)."""

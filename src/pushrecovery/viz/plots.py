@@ -1,0 +1,51 @@
+"""Plots of a run: CoM position and velocity and the push force over time."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+
+def _shade_push(ax, push) -> None:
+    if push is not None:
+        ax.axvspan(push.start, push.end, color="tab:red", alpha=0.08, lw=0)
+
+
+def plot_run(result, path: Path) -> None:
+    """Three stacked panels: horizontal CoM displacement, CoM velocity, push force."""
+    rec, push = result.recording, result.push
+    t = rec.time
+    fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True, constrained_layout=True)
+    x0 = rec.com[0]
+    ax = axes[0]
+    ax.plot(t, rec.com[:, 0] - x0[0], label="x (right)")
+    ax.plot(t, rec.com[:, 1] - x0[1], label="y (forward)")
+    ax.plot(t, rec.xcom[:, 1] - x0[1], ls="--", color="tab:orange", alpha=0.6, label="XCoM y")
+    ax.set_ylabel("CoM displacement [m]")
+    ax.legend(loc="best", fontsize=8)
+    ax = axes[1]
+    ax.plot(t, rec.com_vel[:, 0], label="x")
+    ax.plot(t, rec.com_vel[:, 1], label="y")
+    ax.plot(t, np.hypot(rec.com_vel[:, 0], rec.com_vel[:, 1]), color="k", lw=1, label="horizontal speed")
+    ax.set_ylabel("CoM velocity [m/s]")
+    ax.legend(loc="best", fontsize=8)
+    ax = axes[2]
+    ax.plot(t, np.linalg.norm(rec.push_force, axis=1), color="tab:red", drawstyle="steps-post")
+    ax.set_ylabel("push force [N]")
+    ax.set_xlabel("time [s]")
+    for a in axes:
+        _shade_push(a, push)
+        a.grid(alpha=0.3)
+    s = result.summary
+    b = result.scenario.body
+    title = f"H = {b.height:.2f} m, m = {b.mass:.0f} kg — outcome: {s['outcome']}"
+    if push is not None:
+        title += f" — push {push.peak:.0f} N peak, {push.duration:.2f} s, {push.angle:.0f}°, J = {push.impulse:.1f} N·s"
+    fig.suptitle(title, fontsize=10)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

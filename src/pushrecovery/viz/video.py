@@ -1,0 +1,133 @@
+"""Offscreen video of a recorded run (MuJoCo renderer, EGL or OSMesa; MP4 via ffmpeg).
+
+Frames are rendered from the recorded ``qpos`` with ``mj_forward``, never from a live
+simulation. The camera follows the CoM horizontally; the push is drawn as a red arrow
+pointing at its point of application, its length proportional to the force.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from pushrecovery.errors import PushRecoveryError
+
+
+def frame_times(duration: float, fps: float) -> np.ndarray:
+    """Times of the video frames [s]: 0, 1/fps, ... up to ``duration``."""
+    n = int(np.floor(duration * fps + 1e-9)) + 1
+    return np.arange(n) / fps
+
+
+def _arrow(scene: mujoco.MjvScene, start: np.ndarray, end: np.ndarray, width: float, rgba) -> None:
+    if scene.ngeom >= scene.maxgeom:
+        return
+    g = scene.geoms[scene.ngeom]
+    mujoco.mjv_initGeom(
+        g, mujoco.mjtGeom.mjGEOM_ARROW, np.zeros(3), np.zeros(3), np.zeros(9), np.asarray(rgba, np.float32)
+    )
+    mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_ARROW, width, start, end)
+    scene.ngeom += 1
+
+
+def render_frames(
+    character,
+    rec,
+    *,
+    push=None,
+    fps: float = 30.0,
+    width: int = 640,
+    height: int = 480,
+    progress: bool = False,
+    decorate=None,
+):
+    """Yield RGB frames (height, width, 3) uint8 of the recorded run.
+
+    ``decorate(scene, data, k)`` may add geoms for tick k (used by later overlays).
+    """
+    m = character.model
+    d = mujoco.MjData(m)
+    try:
+        renderer = mujoco.Renderer(m, height, width)
+    except Exception as exc:
+        raise PushRecoveryError(
+            f"offscreen rendering failed ({exc}); install Mesa (make sysdeps) or set MUJOCO_GL=osmesa"
+        ) from None
+    try:
+        renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
+        renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
+        cam = mujoco.MjvCamera()
+        cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+        H = character.body.height
+        cam.distance = 2.6 * H
+        cam.azimuth = 150.0
+        cam.elevation = -12.0
+        times = frame_times(rec.time[-1], fps)
+        dt = rec.dt or 1.0
+        it = range(len(times))
+        if progress:
+            from tqdm import tqdm
+
+            it = tqdm(it, desc="rendering", unit="frame")
+        look = rec.com[0].copy()
+        for i in it:
+            k = min(int(round(times[i] / dt)), rec.n - 1)
+            d.qpos[:] = rec.qpos[k]
+            d.qvel[:] = rec.qvel[k]
+            mujoco.mj_forward(m, d)
+            look[:2] = rec.com[k, :2]
+            look[2] = 0.55 * H
+            cam.lookat[:] = look
+            renderer.update_scene(d, cam)
+            f = rec.push_force[k]
+            fn = float(np.linalg.norm(f))
+            if push is not None and fn > 1e-6:
+                b = push.body
+                p = d.xpos[b] + d.xmat[b].reshape(3, 3) @ push.local_point
+                length = 0.15 + 0.5 * fn / 100.0
+                _arrow(renderer.scene, p - length * f / fn, p, 0.03, (0.9, 0.1, 0.1, 1.0))
+            if decorate is not None:
+                decorate(renderer.scene, d, k)
+            yield renderer.render()
+    finally:
+        renderer.close()
+
+
+def render_video(
+    character,
+    rec,
+    path: Path,
+    *,
+    push=None,
+    fps: float = 30.0,
+    width: int = 640,
+    height: int = 480,
+    progress: bool = False,
+    decorate=None,
+) -> int:
+    """Write an H.264 MP4 of the run to ``path``; return the number of frames."""
+    import imageio_ffmpeg
+
+    writer = imageio_ffmpeg.write_frames(
+        str(path),
+        (width, height),
+        fps=fps,
+        codec="libx264",
+        pix_fmt_out="yuv420p",
+        macro_block_size=16,
+        output_params=["-crf", "23"],
+        ffmpeg_log_level="error",
+    )
+    writer.send(None)
+    n = 0
+    try:
+        for frame in render_frames(
+            character, rec, push=push, fps=fps, width=width, height=height, progress=progress, decorate=decorate
+        ):
+            writer.send(np.ascontiguousarray(frame))
+            n += 1
+    finally:
+        writer.close()
+    return n

@@ -1,0 +1,24 @@
+"""Shared fixtures: one compiled default character per session, and a run helper."""
+
+from __future__ import annotations
+
+import pytest
+
+from pushrecovery import BodyConfig, PushConfig, Scenario, SimConfig, simulate
+from pushrecovery.body.character import make_character
+
+
+@pytest.fixture(scope="session")
+def character():
+    """The default 1.70 m / 70 kg character (do not modify its model)."""
+    return make_character(BodyConfig(1.70, 70.0))
+
+
+def run(height=1.70, mass=70.0, duration=5.0, character=None, **push):
+    """Simulate a scenario; ``push`` keywords go to PushConfig (none: quiet standing)."""
+    scen = Scenario(
+        body=BodyConfig(height, mass),
+        push=PushConfig(**push) if push else None,
+        sim=SimConfig(duration=duration),
+    )
+    return simulate(scen, character=character)
