@@ -31,16 +31,6 @@ def raw_rate(ch, n_steps: int) -> float:
     return n_steps / (time.perf_counter() - t0)
 
 
-def raw_rate_held(ch, seconds: float) -> float:
-    """Raw stepping of the held standing pose: same ctrl as standing, never updated."""
-    d = ch.new_data()
-    n = int(seconds / ch.physics.timestep)
-    d.ctrl[:] = 0.0
-    t0 = time.perf_counter()
-    mujoco.mj_step(ch.model, d, nstep=n)
-    return n / (time.perf_counter() - t0)
-
-
 def full_rate(ch, seconds: float, controller: str) -> float:
     scen = Scenario(
         body=ch.body,
@@ -62,22 +52,24 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=20.0)
     ap.add_argument("--timestep", type=float, default=0.001)
     ap.add_argument("--controller", default="standing")
-    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--repeats", type=int, default=7)
     a = ap.parse_args()
     ch = make_character(BodyConfig(1.70, 70.0), PhysicsConfig(timestep=a.timestep))
     n = int(a.seconds / a.timestep)
-    raws, fulls = [], []
-    for _ in range(a.repeats):
-        raws.append(raw_rate(ch, n))
-        fulls.append(full_rate(ch, a.seconds, a.controller))
-    raw, full = float(np.median(raws)), float(np.median(fulls))
+    raws, fulls, ratios = [], [], []
+    for _ in range(a.repeats):  # interleaved pairs, so machine noise hits both alike
+        r, f = raw_rate(ch, n), full_rate(ch, a.seconds, a.controller)
+        raws.append(r)
+        fulls.append(f)
+        ratios.append(f / r)
+    raw, full, ratio = (float(np.median(x)) for x in (raws, fulls, ratios))
     print(
-        f"model: 1.70 m / 70 kg, timestep {a.timestep * 1e3:g} ms, controller {a.controller}, "
-        f"{a.seconds:g} s simulated, median of {a.repeats}"
+        f"model: 1.70 m / 70 kg, timestep {a.timestep * 1e3:g} ms, control period 5 ms, controller "
+        f"{a.controller}, {a.seconds:g} s simulated, median of {a.repeats} interleaved pairs, one core"
     )
     print(f"raw mj_step (zero control):  {raw:10.0f} steps/s  ({raw * a.timestep:6.1f}x real time)")
     print(f"full loop (ctrl + recorder): {full:10.0f} steps/s  ({full * a.timestep:6.1f}x real time)")
-    print(f"ratio full / raw:            {full / raw:10.3f}")
+    print(f"ratio full / raw:            {ratio:10.3f}   (pairs: {', '.join(f'{x:.3f}' for x in ratios)})")
 
 
 if __name__ == "__main__":

@@ -14,11 +14,11 @@ def character():
     return make_character(BodyConfig(1.70, 70.0))
 
 
-def run(height=1.70, mass=70.0, duration=5.0, character=None, **push):
+def run(height=1.70, mass=70.0, sim_duration=5.0, character=None, **push):
     """Simulate a scenario; ``push`` keywords go to PushConfig (none: quiet standing)."""
     scen = Scenario(
         body=BodyConfig(height, mass),
         push=PushConfig(**push) if push else None,
-        sim=SimConfig(duration=duration),
+        sim=SimConfig(duration=sim_duration),
     )
     return simulate(scen, character=character)

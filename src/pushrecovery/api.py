@@ -72,7 +72,13 @@ def load_scenario(path: str | Path | None = None, overrides: dict[str, dict[str,
             raise PushRecoveryError(f"[{name}]{where_file} must be a table, got {table!r}")
         merged[name] = dict(table)
     for name, table in (overrides or {}).items():
-        merged[name].update({k: v for k, v in table.items() if v is not None})
+        given = {k: v for k, v in table.items() if v is not None}
+        if name == "push":
+            # force and impulse are alternatives: giving one replaces the file's other
+            for a, b in (("force", "impulse"), ("impulse", "force")):
+                if a in given:
+                    merged[name].pop(b, None)
+        merged[name].update(given)
     has_push = bool(merged["push"])
     objs = {
         name: dataclass_from_mapping(cls, merged[name], f"[{name}]{where_file}")

@@ -16,7 +16,7 @@ from pushrecovery.errors import PushRecoveryError
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str):  # argparse's own errors: also one line, status 2
-        self.exit(2, f"{self.prog}: error: {message}\n")
+        self.exit(2, f"pushrecovery: error: {message}\n")
 
 
 def _number(text: str) -> float:
@@ -118,10 +118,6 @@ def _cmd_simulate(args) -> int:
         "physics": {"timestep": args.timestep},
         "output": {"video": args.video, "plots": args.plots, "fps": args.fps},
     }
-    if args.profile == "file" and args.force is None and args.impulse is None:
-        pass
-    elif args.impulse is not None:
-        overrides["push"]["force"] = None
     scenario, output = load_scenario(args.config, overrides)
     out = Path(args.out)
     check_writable(out)

@@ -43,7 +43,7 @@ def check_range(
     bad_hi = hi is not None and v > hi
     if bad_lo or bad_hi:
         if lo is not None and hi is not None:
-            allowed = f"between {lo:g} and {hi:g}{u}"
+            allowed = f"greater than {lo:g} and at most {hi:g}{u}" if lo_open else f"between {lo:g} and {hi:g}{u}"
         elif lo is not None:
             allowed = f"{'greater than' if lo_open else 'at least'} {lo:g}{u}"
         else:

@@ -64,8 +64,7 @@ class BodyConfig:
 
     def __post_init__(self) -> None:
         h = check_range("height", self.height, *A.HEIGHT_RANGE_M, unit="m")
-        m = check_range("mass", self.mass, 0.0, None, unit="kg", lo_open=True)
-        check_range("mass", m, *A.MASS_RANGE_KG, unit="kg")
+        m = check_range("mass", self.mass, *A.MASS_RANGE_KG, unit="kg")
         bmi = m / h**2
         lo, hi = A.BMI_RANGE
         if not lo <= bmi <= hi:
@@ -235,6 +234,10 @@ def build_spec(
     opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     opt.gravity = (0.0, 0.0, -G if physics.gravity else 0.0)
     opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    # Soft friction constraints let a loaded foot creep slowly sideways (3 mm in 2 s
+    # after a lateral push at impratio 1); impratio 20 makes friction stiff relative to
+    # the normal force and the creep vanishes (< 0.01 mm), at no measurable cost.
+    opt.impratio = 20.0
     opt.iterations = 50
     spec.stat.extent = 2.0 * H
     spec.stat.center = (0.0, 0.0, 0.5 * H)
@@ -243,9 +246,21 @@ def build_spec(
     # trajectory changes by 4 mm when the 1 ms step is halved; with 5 ms it changes by
     # < 1 mm (the timestep convergence test).
     spec.default.geom.solref = CONTACT_SOLREF
+    spec.visual.headlight.ambient = (0.35, 0.35, 0.35)
+    spec.visual.headlight.diffuse = (0.55, 0.55, 0.55)
+    spec.visual.map.haze = 0.15
     spec.visual.global_.offwidth = 1920
     spec.visual.global_.offheight = 1080
 
+    spec.add_texture(
+        name="sky",
+        type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
+        builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+        rgb1=(0.55, 0.68, 0.85),
+        rgb2=(0.95, 0.96, 0.98),
+        width=256,
+        height=256,
+    )
     spec.add_texture(
         name="grid",
         type=mujoco.mjtTexture.mjTEXTURE_2D,

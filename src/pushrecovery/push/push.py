@@ -40,7 +40,7 @@ class PushConfig:
             pose [m]; ``None``: 0.05 H above the thorax centre (the experiment's pole).
     """
 
-    force: float | None = 120.0
+    force: float | None = None
     impulse: float | None = None
     duration: float | None = 0.4
     angle: float = 90.0

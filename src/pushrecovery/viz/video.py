@@ -61,9 +61,9 @@ def render_frames(
         cam = mujoco.MjvCamera()
         cam.type = mujoco.mjtCamera.mjCAMERA_FREE
         H = character.body.height
-        cam.distance = 2.6 * H
-        cam.azimuth = 150.0
-        cam.elevation = -12.0
+        cam.distance = 1.9 * H
+        cam.azimuth = 235.0  # from the front-right (the character faces +y)
+        cam.elevation = -10.0
         times = frame_times(rec.time[-1], fps)
         dt = rec.dt or 1.0
         it = range(len(times))

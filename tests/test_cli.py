@@ -1,0 +1,444 @@
+"""The command line: one-line errors with status 2 for bad input, and the files a run writes.
+
+Most tests call ``pushrecovery.cli.main(argv)`` in-process; one runs the installed entry
+point in a subprocess. Every bad-input test checks the exit status, that stderr is a
+single ``pushrecovery: error:`` line naming the value and what is allowed, that there
+is no traceback and that nothing was written.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+from contextlib import redirect_stderr, redirect_stdout
+from io import StringIO
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pushrecovery.cli import main
+
+FAST = ["--sim-duration", "2", "--start", "1", "--duration", "0.3", "--force", "40"]
+SIM_DURATION = 2.0
+CONTROL_PERIOD = 0.005
+FPS = 30.0
+SUMMARY_KEYS = {"outcome", "n_steps", "peak_com_speed_m_s", "final_com_displacement_m", "time_to_rest_s", "inputs"}
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def run_cli(argv: list[str]) -> tuple[int, str, str]:
+    """Run ``main(argv)`` in-process; return (status, stdout, stderr).
+
+    argparse's own errors leave through ``SystemExit``; its code is the status.
+    """
+    out, err = StringIO(), StringIO()
+    with redirect_stdout(out), redirect_stderr(err):
+        try:
+            rc = main([str(a) for a in argv])
+        except SystemExit as exc:
+            rc = exc.code if isinstance(exc.code, int) else 1
+    return rc, out.getvalue(), err.getvalue()
+
+
+def snapshot(root: Path) -> dict[str, tuple[bool, int, int]]:
+    """Every path under ``root`` with (is_dir, size, mtime_ns): to prove nothing changed."""
+    snap = {}
+    for dirpath, dirnames, filenames in os.walk(root):
+        for name in dirnames + filenames:
+            p = Path(dirpath) / name
+            st = p.stat()
+            snap[str(p.relative_to(root))] = (p.is_dir(), st.st_size, st.st_mtime_ns)
+    return snap
+
+
+def assert_user_error(root: Path, argv: list[str], *fragments: str, prefix: str = "pushrecovery: error:") -> str:
+    """Run ``argv`` and check it fails as a user error that writes nothing under ``root``.
+
+    ``fragments`` must all occur in the message (the offending value, what is allowed).
+    Returns the message.
+    """
+    before = snapshot(root)
+    rc, out, err = run_cli(argv)
+    assert rc == 2, f"exit status {rc}, stderr {err!r}"
+    assert "Traceback" not in err and "Traceback" not in out
+    assert err.endswith("\n") and err.count("\n") == 1, f"stderr is not one line: {err!r}"
+    line = err.rstrip("\n")
+    assert line.startswith(prefix), line
+    for frag in fragments:
+        assert frag in line, f"{frag!r} not in {line!r}"
+    assert out == "", f"unexpected stdout {out!r}"
+    assert snapshot(root) == before, "the failed command created or changed files"
+    return line
+
+
+@pytest.fixture
+def out(tmp_path):
+    """An output folder that does not exist yet."""
+    return tmp_path / "out"
+
+
+def sim_args(out: Path, *extra) -> list:
+    return ["simulate", *extra, "--out", out]
+
+
+# --------------------------------------------------------------------------- body
+
+
+@pytest.mark.parametrize("height", ["1.2", "2.5"])
+def test_height_out_of_range(tmp_path, out, height):
+    assert_user_error(tmp_path, sim_args(out, *FAST, "--height", height), "height", height, "1.4", "2.1", "m")
+
+
+@pytest.mark.parametrize("mass", ["0", "-70"])
+def test_non_positive_mass(tmp_path, out, mass):
+    line = assert_user_error(tmp_path, sim_args(out, *FAST, "--mass", mass), "mass", "kg")
+    assert f"mass = {float(mass)!r}" in line
+    assert "greater than 0" in line or "between" in line
+
+
+@pytest.mark.parametrize(
+    ("height", "mass", "bmi"),
+    [("2.0", "30", "7.5"), ("1.5", "200", "88.9")],
+)
+def test_mass_with_impossible_bmi(tmp_path, out, height, mass, bmi):
+    assert_user_error(
+        tmp_path,
+        sim_args(out, *FAST, "--height", height, "--mass", mass),
+        f"mass {mass} kg",
+        f"height {float(height):g} m",
+        bmi,
+        "between 10 and 60 kg/m^2",
+    )
+
+
+# --------------------------------------------------------------------------- NaN / inf
+
+
+@pytest.mark.parametrize("value", ["nan", "inf", "-inf"])
+@pytest.mark.parametrize(
+    ("flag", "name"),
+    [("--height", "height"), ("--force", "push force"), ("--duration", "push duration"), ("--angle", "push angle")],
+)
+def test_non_finite_numbers(tmp_path, out, flag, name, value):
+    argv = list(FAST)
+    if flag in argv:
+        i = argv.index(flag)
+        del argv[i : i + 2]
+    # "--flag=-inf": argparse would take a bare "-inf" for an option
+    assert_user_error(tmp_path, sim_args(out, *argv, f"{flag}={value}"), name, value, "finite")
+
+
+def test_text_where_a_number_is_expected(tmp_path, out):
+    # argparse's own error: still one line, status 2, no usage block, no traceback. The
+    # "pushrecovery: error:" prefix is checked by test_argparse_error_prefix below.
+    rc, stdout, err = run_cli(sim_args(out, *FAST, "--height", "tall"))
+    assert rc == 2
+    assert err.count("\n") == 1 and "Traceback" not in err and "usage" not in err
+    assert "'tall' is not a number" in err and "--height" in err
+    assert stdout == "" and not out.exists()
+
+
+def test_argparse_error_prefix(tmp_path, out):
+    assert_user_error(tmp_path, sim_args(out, *FAST, "--height", "tall"), "--height", "'tall'")
+
+
+# --------------------------------------------------------------------------- push timing
+
+
+@pytest.mark.parametrize("duration", ["-0.3", "0"])
+def test_non_positive_push_duration(tmp_path, out, duration):
+    argv = [*FAST[:4], "--duration", duration, "--force", "40"]
+    line = assert_user_error(tmp_path, sim_args(out, *argv), "push duration", "s", "60")
+    assert f"push duration = {float(duration)!r}" in line
+
+
+def test_zero_duration_message_says_zero_is_excluded(tmp_path, out):
+    argv = [*FAST[:4], "--duration", "0", "--force", "40"]
+    line = assert_user_error(tmp_path, sim_args(out, *argv), "push duration")
+    assert "greater than 0" in line
+
+
+def test_push_starting_after_the_run(tmp_path, out):
+    # default 5 s run
+    assert_user_error(
+        tmp_path,
+        sim_args(out, "--start", "6", "--duration", "0.3", "--force", "40"),
+        "push start 6 s",
+        "after the end of the run (5 s)",
+    )
+
+
+def test_push_ending_after_the_run(tmp_path, out):
+    assert_user_error(
+        tmp_path,
+        sim_args(out, "--start", "4.8", "--duration", "0.4", "--force", "40"),
+        "push ends at 5.2 s",
+        "after the end of the run (5 s)",
+    )
+
+
+def test_push_ending_after_a_short_run(tmp_path, out):
+    assert_user_error(
+        tmp_path,
+        sim_args(out, "--sim-duration", "2", "--start", "1.9", "--duration", "0.3", "--force", "40"),
+        "push ends at 2.2 s",
+        "(2 s)",
+    )
+
+
+# --------------------------------------------------------------------------- profiles and force files
+
+
+def test_unknown_profile(tmp_path, out):
+    assert_user_error(
+        tmp_path,
+        sim_args(out, *FAST, "--profile", "square"),
+        "'square'",
+        "rectangle",
+        "triangle",
+        "half-sine",
+        "file",
+    )
+
+
+def test_file_profile_without_force_file(tmp_path, out):
+    assert_user_error(tmp_path, sim_args(out, *FAST, "--profile", "file"), "'file'", "--force-file")
+
+
+@pytest.mark.parametrize(
+    ("content", "fragments"),
+    [
+        ("10\n20\nabc\n30\n", ["line 3", "'abc'", "is not a number", "force value in N"]),
+        ("10\n-2\n30\n", ["line 2", "'-2'", ">= 0 N"]),
+        ("10\nnan\n30\n", ["line 2", "'nan'", "finite"]),
+        ("25\n", ["1 force sample", "at least 2"]),
+        ("0\n0\n0\n", ["every force sample is 0", "positive"]),
+    ],
+    ids=["text", "negative", "nan", "single-sample", "all-zero"],
+)
+def test_malformed_force_file(tmp_path, out, content, fragments):
+    f = tmp_path / "force.csv"
+    f.write_text(content)
+    argv = ["--sim-duration", "2", "--start", "1", "--profile", "file", "--force-file", f]
+    assert_user_error(tmp_path, sim_args(out, *argv), str(f), *fragments)
+
+
+def test_missing_force_file(tmp_path, out):
+    f = tmp_path / "missing.csv"
+    argv = ["--sim-duration", "2", "--start", "1", "--profile", "file", "--force-file", f]
+    assert_user_error(tmp_path, sim_args(out, *argv), "cannot read force file", str(f), "No such file")
+
+
+def test_force_file_with_analytic_profile(tmp_path, out):
+    f = tmp_path / "force.csv"
+    f.write_text("0\n10\n0\n")
+    assert_user_error(
+        tmp_path, sim_args(out, *FAST, "--profile", "rectangle", "--force-file", f), "'rectangle'", "'file'"
+    )
+
+
+# --------------------------------------------------------------------------- output folder
+
+
+def test_output_under_a_regular_file(tmp_path):
+    # Tests run as root, so a read-only folder would still be writable: the parent is a file.
+    afile = tmp_path / "afile"
+    afile.write_text("keep me\n")
+    target = afile / "out"
+    assert_user_error(tmp_path, sim_args(target, *FAST), str(target), "not a folder")
+    assert afile.read_text() == "keep me\n"
+
+
+def test_output_that_is_a_regular_file(tmp_path):
+    afile = tmp_path / "afile"
+    afile.write_text("keep me\n")
+    assert_user_error(tmp_path, sim_args(afile, *FAST), str(afile), "exists and is not a folder")
+    assert afile.read_text() == "keep me\n"
+
+
+def test_output_deep_under_a_regular_file(tmp_path):
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    target = afile / "a" / "b" / "out"
+    assert_user_error(tmp_path, sim_args(target, *FAST), str(target), "not a folder")
+
+
+# --------------------------------------------------------------------------- model subcommand
+
+
+@pytest.mark.parametrize("height", ["1.2", "2.5", "nan"])
+def test_model_bad_height(tmp_path, height):
+    dest = tmp_path / "model.xml"
+    line = assert_user_error(tmp_path, ["model", "--height", height, "--out", dest], "height", height)
+    assert ("1.4" in line and "2.1" in line) or "finite" in line
+
+
+def test_model_bad_mass(tmp_path):
+    assert_user_error(tmp_path, ["model", "--mass", "-70", "--out", tmp_path / "m.xml"], "mass", "-70", "kg")
+
+
+def test_model_under_a_regular_file(tmp_path):
+    afile = tmp_path / "afile"
+    afile.write_text("keep me\n")
+    dest = afile / "model.xml"
+    assert_user_error(tmp_path, ["model", "--out", dest], str(dest), "not writable")
+    assert afile.read_text() == "keep me\n"
+
+
+def test_model_onto_a_folder(tmp_path):
+    folder = tmp_path / "adir"
+    folder.mkdir()
+    assert_user_error(tmp_path, ["model", "--out", folder], str(folder))
+    assert list(folder.iterdir()) == []
+
+
+def test_model_writes_loadable_xml_with_the_mass(tmp_path):
+    import mujoco
+
+    dest = tmp_path / "x.xml"
+    rc, stdout, err = run_cli(["model", "--height", "1.8", "--mass", "80", "--out", dest])
+    assert rc == 0, err
+    assert err == ""
+    assert str(dest) in stdout
+    model = mujoco.MjModel.from_xml_path(str(dest))
+    assert mujoco.mj_getTotalmass(model) == pytest.approx(80.0, rel=1e-5)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["x.xml"]  # no leftover temporary file
+
+
+# --------------------------------------------------------------------------- real entry point
+
+
+def test_entry_point_prints_one_line_and_exits_2(tmp_path):
+    script = Path(sys.executable).with_name("pushrecovery")
+    cmd = [str(script)] if script.exists() else [sys.executable, "-m", "pushrecovery"]
+    target = tmp_path / "out"
+    proc = subprocess.run(
+        [*cmd, "simulate", "--height", "1.2", *FAST, "--out", str(target)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 2
+    assert proc.stdout == ""
+    assert "Traceback" not in proc.stderr
+    lines = proc.stderr.splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert lines[0].startswith("pushrecovery: error:")
+    assert "1.2" in lines[0] and "1.4" in lines[0] and "2.1" in lines[0]
+    assert not target.exists()
+
+
+# --------------------------------------------------------------------------- end to end
+
+
+@pytest.fixture(scope="module")
+def full_run(tmp_path_factory):
+    """One full ``simulate`` (plots and video) shared by the end-to-end checks."""
+    target = tmp_path_factory.mktemp("full") / "run"
+    rc, stdout, err = run_cli(sim_args(target, *FAST))
+    return rc, stdout, err, target
+
+
+def test_simulate_succeeds_and_prints_summary(full_run):
+    rc, stdout, err, target = full_run
+    assert rc == 0, err
+    assert "Traceback" not in err
+    body, last = stdout.rstrip("\n").rsplit("\n", 1)
+    assert last == f"wrote {target}/"
+    printed = json.loads(body)
+    saved = json.loads((target / "summary.json").read_text())
+    assert printed == {k: v for k, v in saved.items() if k not in ("inputs", "steps")}
+
+
+def test_simulate_writes_every_file(full_run):
+    *_, target = full_run
+    assert sorted(p.name for p in target.iterdir()) == sorted(
+        ["summary.json", "trajectory.csv", "model.xml", "plot.png", "video.mp4"]
+    )  # and no leftover hidden temporary folder
+
+
+def test_summary_json(full_run):
+    *_, target = full_run
+    s = json.loads((target / "summary.json").read_text())
+    assert SUMMARY_KEYS <= set(s)
+    assert s["outcome"] in ("stood", "stepped", "fell", "diverged")
+    assert s["outcome"] == "stood"  # 40 N for 0.3 s is a small push
+    assert isinstance(s["n_steps"], int)
+    assert math.isfinite(s["peak_com_speed_m_s"]) and s["peak_com_speed_m_s"] > 0
+    assert math.isfinite(s["final_com_displacement_m"]) and s["final_com_displacement_m"] >= 0
+    assert s["time_to_rest_s"] is None or s["time_to_rest_s"] >= 0
+    push = s["inputs"]["push"]
+    assert (push["force"], push["duration"], push["start"]) == (40.0, 0.3, 1.0)
+    assert s["inputs"]["sim"]["duration"] == SIM_DURATION
+    assert s["inputs"]["body"]["height"] == 1.70 and s["inputs"]["body"]["mass"] == 70.0
+
+
+def test_trajectory_csv(full_run):
+    *_, target = full_run
+    lines = (target / "trajectory.csv").read_text().splitlines()
+    header = lines[0].split(",")
+    assert header[0] == "time_s"
+    for col in ("com_x_m", "com_y_m", "com_z_m", "com_vel_x_m_s", "com_vel_y_m_s", "push_force_y_N"):
+        assert col in header
+    assert len(header) == len(set(header))
+    n_rows = round(SIM_DURATION / CONTROL_PERIOD) + 1
+    assert len(lines) - 1 == n_rows
+    data = np.loadtxt(lines[1:], delimiter=",", ndmin=2)
+    assert data.shape == (n_rows, len(header))
+    assert np.isfinite(data).all()
+    t = data[:, 0]
+    np.testing.assert_allclose(t, np.arange(n_rows) * CONTROL_PERIOD, atol=1e-9)
+    f = data[:, header.index("push_force_y_N")]
+    assert f.max() > 0 and np.all(f[(t < 1.0 - CONTROL_PERIOD) | (t > 1.3 + 1e-9)] == 0)
+
+
+def test_model_xml_loads(full_run):
+    import mujoco
+
+    *_, target = full_run
+    model = mujoco.MjModel.from_xml_string((target / "model.xml").read_text())
+    assert mujoco.mj_getTotalmass(model) == pytest.approx(70.0, rel=1e-5)
+
+
+def test_plot_png(full_run):
+    import matplotlib.image
+
+    *_, target = full_run
+    path = target / "plot.png"
+    assert path.read_bytes()[:8] == PNG_MAGIC
+    img = matplotlib.image.imread(path)
+    assert img.ndim == 3 and img.shape[0] > 100 and img.shape[1] > 100
+    assert img.std() > 0.01  # something was drawn
+
+
+def test_video_mp4(full_run):
+    import imageio_ffmpeg
+
+    *_, target = full_run
+    reader = imageio_ffmpeg.read_frames(str(target / "video.mp4"))
+    meta = reader.__next__()
+    w, h = meta["size"]
+    assert (w, h) == (640, 480)
+    assert meta["fps"] == pytest.approx(FPS)
+    frames = [np.frombuffer(f, np.uint8).reshape(h, w, 3) for f in reader]
+    assert len(frames) == math.floor(SIM_DURATION * FPS) + 1
+    for i in (0, len(frames) // 2, len(frames) - 1):
+        assert frames[i].std() > 5, f"frame {i} is blank"
+
+
+def test_no_video(tmp_path):
+    target = tmp_path / "run"
+    rc, stdout, err = run_cli(sim_args(target, *FAST, "--no-video", "--quiet"))
+    assert rc == 0, err
+    assert stdout == "" and err == ""
+    names = {p.name for p in target.iterdir()}
+    assert "video.mp4" not in names
+    assert {"summary.json", "trajectory.csv", "model.xml", "plot.png"} <= names
+    assert not list(target.glob("*.mp4"))

@@ -1,0 +1,247 @@
+"""Scenario TOML files: strict keys and types, one-line errors, overrides, same runs as flags."""
+
+from __future__ import annotations
+
+import json
+import os
+from contextlib import redirect_stderr, redirect_stdout
+from io import StringIO
+from pathlib import Path
+
+import pytest
+
+from pushrecovery import BodyConfig, PushConfig, PushRecoveryError, SimConfig, load_scenario, simulate
+from pushrecovery.cli import main
+
+FAST = ["--sim-duration", "2", "--start", "1", "--duration", "0.3", "--force", "40"]
+
+FAST_TOML = """\
+[body]
+height = 1.70
+mass = 70.0
+
+[push]
+force = 40.0
+duration = 0.3
+start = 1.0
+
+[sim]
+duration = 2.0
+"""
+
+
+def run_cli(argv: list) -> tuple[int, str, str]:
+    """Run ``main(argv)`` in-process; return (status, stdout, stderr)."""
+    out, err = StringIO(), StringIO()
+    with redirect_stdout(out), redirect_stderr(err):
+        try:
+            rc = main([str(a) for a in argv])
+        except SystemExit as exc:
+            rc = exc.code if isinstance(exc.code, int) else 1
+    return rc, out.getvalue(), err.getvalue()
+
+
+def listing(root: Path) -> set[str]:
+    return {str(Path(d, n).relative_to(root)) for d, ds, fs in os.walk(root) for n in ds + fs}
+
+
+def assert_user_error(root: Path, argv: list, *fragments: str) -> str:
+    """``argv`` fails with status 2, one ``pushrecovery: error:`` line, no files written."""
+    before = listing(root)
+    rc, out, err = run_cli(argv)
+    assert rc == 2, f"exit status {rc}, stderr {err!r}"
+    assert "Traceback" not in err
+    assert err.endswith("\n") and err.count("\n") == 1, f"stderr is not one line: {err!r}"
+    line = err.rstrip("\n")
+    assert line.startswith("pushrecovery: error:"), line
+    for frag in fragments:
+        assert frag in line, f"{frag!r} not in {line!r}"
+    assert out == ""
+    assert listing(root) == before, "the failed command created files"
+    return line
+
+
+def write(tmp_path: Path, text: str, name: str = "scenario.toml") -> Path:
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+# --------------------------------------------------------------------------- bad files
+
+
+def test_unknown_top_level_table(tmp_path):
+    cfg = write(tmp_path, FAST_TOML + "\n[bogus]\nx = 1\n")
+    assert_user_error(
+        tmp_path,
+        ["simulate", "--config", cfg, "--out", tmp_path / "out"],
+        "unknown key 'bogus'",
+        str(cfg),
+        "known keys are body, push, sim, physics, output, controller",
+    )
+
+
+def test_unknown_top_level_key(tmp_path):
+    cfg = write(tmp_path, "hieght = 1.8\n" + FAST_TOML)
+    assert_user_error(tmp_path, ["simulate", "--config", cfg, "--out", tmp_path / "out"], "'hieght'", "body")
+
+
+def test_unknown_key_in_push(tmp_path):
+    cfg = write(tmp_path, FAST_TOML.replace("[push]\n", "[push]\nforse = 40.0\n"))
+    line = assert_user_error(
+        tmp_path,
+        ["simulate", "--config", cfg, "--out", tmp_path / "out"],
+        "unknown key 'forse'",
+        "[push]",
+        str(cfg),
+        "known keys are",
+    )
+    for known in ("force", "impulse", "duration", "angle", "start", "profile"):
+        assert known in line.split("known keys are", 1)[1]
+
+
+@pytest.mark.parametrize("table", ["body", "sim", "physics", "output"])
+def test_unknown_key_in_other_tables(tmp_path, table):
+    if f"[{table}]" in FAST_TOML:
+        text = FAST_TOML.replace(f"[{table}]\n", f"[{table}]\nbogus = 1\n")
+    else:
+        text = FAST_TOML + f"\n[{table}]\nbogus = 1\n"
+    cfg = write(tmp_path, text)
+    assert_user_error(
+        tmp_path, ["simulate", "--config", cfg, "--out", tmp_path / "out"], "'bogus'", f"[{table}]", "known keys"
+    )
+
+
+def test_table_that_is_not_a_table(tmp_path):
+    cfg = write(tmp_path, "body = 3\n")
+    assert_user_error(tmp_path, ["simulate", "--config", cfg, "--out", tmp_path / "out"], "[body]", "table", "3")
+
+
+@pytest.mark.parametrize(
+    ("replace", "fragments"),
+    [
+        (("height = 1.70", 'height = "tall"'), ["height", "[body]", "must be a number", "'tall'"]),
+        (("height = 1.70", "height = true"), ["height", "must be a number", "True"]),
+        (("force = 40.0", 'force = "40"'), ["force", "[push]", "must be a number", "'40'"]),
+        (("start = 1.0", "start = 1.0\nprofile = 3"), ["profile", "must be a string", "3"]),
+        (("mass = 70.0", "mass = 70.0\nleg_contact = 1"), ["leg_contact", "true or false", "1"]),
+    ],
+    ids=["height-string", "height-bool", "force-string", "profile-number", "bool-as-int"],
+)
+def test_wrong_type(tmp_path, replace, fragments):
+    cfg = write(tmp_path, FAST_TOML.replace(*replace))
+    assert_user_error(tmp_path, ["simulate", "--config", cfg, "--out", tmp_path / "out"], str(cfg), *fragments)
+
+
+@pytest.mark.parametrize(
+    "text",
+    ["[body\nheight = 1.8\n", "[body]\nheight = \n", "[body]\nheight = 1.8\nheight = 1.9\n"],
+    ids=["unclosed-table", "missing-value", "duplicate-key"],
+)
+def test_invalid_toml(tmp_path, text):
+    cfg = write(tmp_path, text)
+    assert_user_error(
+        tmp_path, ["simulate", "--config", cfg, "--out", tmp_path / "out"], str(cfg), "not valid TOML", "line"
+    )
+
+
+def test_missing_config_file(tmp_path):
+    cfg = tmp_path / "nope.toml"
+    assert_user_error(
+        tmp_path, ["simulate", "--config", cfg, "--out", tmp_path / "out"], "cannot read config file", str(cfg)
+    )
+
+
+def test_bad_value_in_file_names_it(tmp_path):
+    cfg = write(tmp_path, FAST_TOML.replace("height = 1.70", "height = 2.5"))
+    assert_user_error(tmp_path, ["simulate", "--config", cfg, "--out", tmp_path / "out"], "height", "2.5", "2.1")
+
+
+def test_nan_in_file(tmp_path):
+    cfg = write(tmp_path, FAST_TOML.replace("force = 40.0", "force = nan"))
+    assert_user_error(tmp_path, ["simulate", "--config", cfg, "--out", tmp_path / "out"], "push force", "finite")
+
+
+def test_load_scenario_raises_the_package_error(tmp_path):
+    cfg = write(tmp_path, "[push]\nbogus = 1\n")
+    with pytest.raises(PushRecoveryError, match="unknown key 'bogus'"):
+        load_scenario(cfg)
+
+
+# --------------------------------------------------------------------------- overrides
+
+
+def test_overrides_win_over_the_file(tmp_path):
+    cfg = write(tmp_path, FAST_TOML.replace("height = 1.70", "height = 1.80"))
+    scenario, output = load_scenario(
+        cfg,
+        {
+            "body": {"height": 1.75, "mass": None},
+            "push": {"force": 55.0, "angle": 0.0, "start": None},
+            "sim": {"duration": 3.0},
+            "output": {"video": False},
+        },
+    )
+    assert scenario.body == BodyConfig(height=1.75, mass=70.0)  # mass: None override keeps the file's
+    assert scenario.push == PushConfig(force=55.0, duration=0.3, start=1.0, angle=0.0)
+    assert scenario.sim == SimConfig(duration=3.0)
+    assert output.video is False and output.plots is True
+
+
+def test_file_values_are_used_without_overrides(tmp_path):
+    cfg = write(tmp_path, FAST_TOML + "\n[output]\nvideo = false\nfps = 25.0\n")
+    scenario, output = load_scenario(cfg)
+    assert scenario.body == BodyConfig(1.70, 70.0)
+    assert scenario.push == PushConfig(force=40.0, duration=0.3, start=1.0)
+    assert scenario.sim.duration == 2.0
+    assert (output.video, output.fps) == (False, 25.0)
+
+
+def test_no_push_table_is_quiet_standing(tmp_path):
+    cfg = write(tmp_path, "[sim]\nduration = 2.0\n")
+    scenario, _ = load_scenario(cfg, {"push": {"force": None, "start": None}})
+    assert scenario.push is None
+
+
+def test_impulse_gives_the_requested_impulse(character):
+    # what `--impulse 12 --duration 0.4 --profile triangle` passes to the library
+    overrides = {
+        "push": {"force": None, "impulse": 12.0, "duration": 0.4, "profile": "triangle"},
+        "sim": {"duration": 2.0},
+    }
+    scenario, _ = load_scenario(None, overrides)
+    assert scenario.push.impulse == 12.0 and scenario.push.force is None
+    result = simulate(scenario, character=character)
+    s = result.summary
+    assert s["push_impulse_requested_Ns"] == pytest.approx(12.0, rel=1e-9)
+    assert s["push_impulse_applied_Ns"] == pytest.approx(12.0, rel=1e-9)
+    assert s["push_peak_force_N"] == pytest.approx(12.0 / (0.4 * 0.5), rel=1e-12)
+
+
+def test_cli_impulse_replaces_a_file_force(tmp_path):
+    cfg = write(tmp_path, FAST_TOML)
+    target = tmp_path / "out"
+    rc, _, err = run_cli(
+        ["simulate", "--config", cfg, "--impulse", "6", "--no-video", "--no-plots", "--quiet", "--out", target]
+    )
+    assert rc == 0, err
+    s = json.loads((target / "summary.json").read_text())
+    assert s["push_impulse_applied_Ns"] == pytest.approx(6.0, rel=1e-9)
+
+
+# --------------------------------------------------------------------------- file == flags
+
+
+def test_config_file_gives_the_same_run_as_flags(tmp_path):
+    cfg = write(tmp_path, FAST_TOML)
+    by_file, by_flags = tmp_path / "file", tmp_path / "flags"
+    common = ["--no-video", "--no-plots", "--quiet"]
+    rc, _, err = run_cli(["simulate", "--config", cfg, *common, "--out", by_file])
+    assert rc == 0, err
+    rc, _, err = run_cli(["simulate", "--height", "1.70", "--mass", "70", *FAST, *common, "--out", by_flags])
+    assert rc == 0, err
+    a = json.loads((by_file / "summary.json").read_text())
+    b = json.loads((by_flags / "summary.json").read_text())
+    assert a["inputs"] == b["inputs"]
+    assert a == b
+    assert (by_file / "trajectory.csv").read_bytes() == (by_flags / "trajectory.csv").read_bytes()

@@ -1,0 +1,136 @@
+"""Push profiles, impulse bookkeeping, direction convention, momentum balance."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from conftest import run
+from pushrecovery import BodyConfig, PhysicsConfig, PushConfig, Scenario, SimConfig, simulate
+from pushrecovery.body.character import make_character
+from pushrecovery.errors import PushRecoveryError
+from pushrecovery.push.profile import Profile, read_force_series, standard_profile
+from pushrecovery.push.push import direction_vector, resolve_push
+
+
+@pytest.mark.parametrize("kind,area", [("rectangle", 1.0), ("triangle", 0.5), ("half-sine", 2 / np.pi)])
+def test_profile_area_and_cumulative(kind, area):
+    p = standard_profile(kind)
+    assert p.area == pytest.approx(area, rel=1e-12)
+    u = np.linspace(0, 1, 20001)
+    s = p.value(u)
+    assert s.max() == pytest.approx(1.0, abs=1e-6)
+    # the cumulative integral is the integral of the value
+    num = np.concatenate([[0], np.cumsum(0.5 * (s[1:] + s[:-1]) * np.diff(u))])
+    np.testing.assert_allclose(p.cumulative(u), num, atol=1e-6)
+
+
+def test_file_profile_cumulative_matches_trapezoid(tmp_path):
+    vals = np.array([0.0, 10.0, 40.0, 35.0, 5.0, 0.0])
+    f = tmp_path / "force.csv"
+    f.write_text("force_N\n" + "\n".join(str(v) for v in vals) + "\n")
+    series = read_force_series(f, rate=100.0)
+    assert series.duration == pytest.approx(0.05)
+    assert series.peak == 40.0
+    prof = series.profile()
+    u = np.linspace(0, 1, 5001)
+    num = np.concatenate([[0], np.cumsum(0.5 * (prof.value(u)[1:] + prof.value(u)[:-1]) * np.diff(u))])
+    np.testing.assert_allclose(prof.cumulative(u), num, atol=1e-6)
+    # impulse of the series itself: trapezoid of the samples
+    assert series.peak * series.duration * prof.area == pytest.approx(np.trapezoid(vals, dx=0.01))
+
+
+def test_direction_convention():
+    np.testing.assert_allclose(direction_vector(90), [0, 1, 0], atol=1e-12)  # from behind: forward
+    np.testing.assert_allclose(direction_vector(0), [-1, 0, 0], atol=1e-12)  # CoM to -x
+    np.testing.assert_allclose(direction_vector(180), [1, 0, 0], atol=1e-12)  # CoM to +x
+
+
+@pytest.mark.parametrize("angle,axis,sign", [(90, 1, 1), (0, 0, -1), (180, 0, 1)])
+def test_push_moves_com_the_documented_way(character, angle, axis, sign):
+    res = simulate(
+        Scenario(push=PushConfig(force=60, duration=0.3, angle=angle), sim=SimConfig(duration=1.5)),
+        character=character,
+    )
+    k = int(round(1.3 / 0.005))  # just after the push
+    assert sign * res.recording.com_vel[k, axis] > 0.02
+
+
+@pytest.mark.parametrize(
+    "push",
+    [
+        dict(force=100.0, duration=0.3, profile="rectangle"),
+        dict(force=120.0, duration=0.4, profile="triangle"),
+        dict(force=90.0, duration=0.37, profile="half-sine", start=1.0013),
+        dict(impulse=15.0, duration=0.5, profile="triangle"),
+    ],
+)
+def test_applied_impulse_equals_requested(character, push):
+    res = simulate(Scenario(push=PushConfig(**push), sim=SimConfig(duration=2.0)), character=character)
+    s = res.summary
+    want = push.get("impulse") or push["force"] * push["duration"] * standard_profile(push["profile"]).area
+    assert s["push_impulse_requested_Ns"] == pytest.approx(want, rel=1e-12)
+    assert s["push_impulse_applied_Ns"] == pytest.approx(want, rel=1e-9)
+    # the recorded force series integrates to the same impulse
+    rec = res.recording
+    assert np.linalg.norm(rec.push_force, axis=1).sum() * rec.dt == pytest.approx(want, rel=1e-9)
+
+
+@pytest.mark.parametrize("angle", [90.0, 30.0])
+def test_impulse_momentum_without_gravity_or_ground(angle):
+    """With gravity and ground off, the push changes the total momentum by its impulse."""
+    scen = Scenario(
+        body=BodyConfig(1.70, 70.0),
+        push=PushConfig(force=100.0, duration=0.3, angle=angle, profile="half-sine", start=0.5),
+        sim=SimConfig(duration=1.0),
+        physics=PhysicsConfig(gravity=False, ground=False),
+    )
+    res = simulate(scen)
+    rec = res.recording
+    M = res.character.mass
+    dp = M * (rec.com_vel[-1] - rec.com_vel[0])  # [N·s]
+    J = res.push.impulse * res.push.direction
+    assert np.linalg.norm(dp - J) < 0.01 * np.linalg.norm(J)
+
+
+def test_small_push_from_behind_is_absorbed(character):
+    res = run(character=character, force=20.0, duration=0.3, angle=90.0)
+    assert res.summary["outcome"] == "stood"
+    assert res.summary["n_steps"] == 0
+    assert res.summary["time_to_rest_s"] is not None
+
+
+def test_push_point_height_must_lie_on_the_body(character):
+    with pytest.raises(PushRecoveryError, match="push point height 0.3 m is outside the thorax"):
+        resolve_push(PushConfig(force=50, duration=0.3, point_height=0.3), character)
+
+
+def test_higher_push_point_tilts_the_trunk_more(character):
+    """The offset moment (p - c) x F is applied: a push higher up pitches the body more."""
+    pitch = []
+    for z in (1.18, 1.38):
+        res = simulate(
+            Scenario(push=PushConfig(force=80, duration=0.3, point_height=z), sim=SimConfig(duration=1.4)),
+            character=character,
+        )
+        qw = res.recording.qpos[:, 3:7]  # root quaternion (w, x, y, z)
+        pitch.append(np.abs(2 * np.arcsin(np.clip(qw[:, 1], -1, 1))).max())
+    assert pitch[1] > pitch[0]
+
+
+def test_unknown_body_is_refused(character):
+    with pytest.raises(PushRecoveryError, match="unknown body 'torso'"):
+        resolve_push(PushConfig(force=50, duration=0.3, body="torso"), character)
+
+
+def test_unit_profile_is_frozen():
+    p = Profile("triangle")
+    with pytest.raises(AttributeError):
+        p.kind = "rectangle"
+
+
+def test_make_character_is_reusable_across_pushes():
+    ch = make_character()
+    a = simulate(Scenario(push=PushConfig(force=30, duration=0.3), sim=SimConfig(duration=1.5)), character=ch)
+    b = simulate(Scenario(push=PushConfig(force=30, duration=0.3), sim=SimConfig(duration=1.5)), character=ch)
+    assert np.array_equal(a.recording.qpos, b.recording.qpos)
