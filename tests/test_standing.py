@@ -26,7 +26,7 @@ def test_stands_ten_seconds_still(character):
     slide = np.linalg.norm(rec.foot_pos[:, :, :2] - rec.foot_pos[0, :, :2], axis=2).max()
     assert slide < 1e-3, f"feet slid {slide * 1e3:.3f} mm"
     assert np.abs(rec.foot_yaw - rec.foot_yaw[0]).max() < 1e-3
-    assert rec.foot_contact[1:].all()  # from the first step on (the pose starts 0.1 mm up)
+    assert rec.foot_contact.all()
     # the floor carries the body weight, shared between the feet
     weight = character.mass * 9.81
     total = rec.grf[-1, :, 2].sum()

@@ -17,16 +17,18 @@ from typing import Any
 from pushrecovery import __version__
 from pushrecovery.body.character import Character, make_character
 from pushrecovery.body.model import BodyConfig, PhysicsConfig
+from pushrecovery.control.recovery import RecoveryController
 from pushrecovery.control.standing import StandingController
 from pushrecovery.errors import PushRecoveryError, check_choice
 from pushrecovery.io.config_file import OutputConfig, check_keys, dataclass_from_mapping, read_toml
+from pushrecovery.params import ModelParams, default_params
 from pushrecovery.push.push import Push, PushConfig, resolve_push
 from pushrecovery.sim.config import SimConfig
 from pushrecovery.sim.recording import Recording
 from pushrecovery.sim.simulation import RunEvents, Simulation
 from pushrecovery.sim.summary import summarize
 
-CONTROLLERS = ("standing",)
+CONTROLLERS = ("recovery", "standing")
 
 
 @dataclass(frozen=True)
@@ -37,7 +39,8 @@ class Scenario:
     push: PushConfig | None = None
     sim: SimConfig = field(default_factory=SimConfig)
     physics: PhysicsConfig = field(default_factory=PhysicsConfig)
-    controller: str = "standing"
+    controller: str = "recovery"
+    params: ModelParams = field(default_factory=default_params)
 
     def __post_init__(self) -> None:
         check_choice("controller", self.controller, CONTROLLERS)
@@ -50,10 +53,18 @@ class Scenario:
             "sim": asdict(self.sim),
             "physics": asdict(self.physics),
             "controller": self.controller,
+            "params": asdict(self.params),
         }
 
 
-_SECTIONS = {"body": BodyConfig, "push": PushConfig, "sim": SimConfig, "physics": PhysicsConfig, "output": OutputConfig}
+_SECTIONS = {
+    "body": BodyConfig,
+    "push": PushConfig,
+    "sim": SimConfig,
+    "physics": PhysicsConfig,
+    "output": OutputConfig,
+    "params": ModelParams,
+}
 
 
 def load_scenario(path: str | Path | None = None, overrides: dict[str, dict[str, Any]] | None = None):
@@ -85,8 +96,10 @@ def load_scenario(path: str | Path | None = None, overrides: dict[str, dict[str,
         for name, cls in _SECTIONS.items()
         if name != "push" or has_push
     }
-    controller = data.get("controller", "standing")
-    scenario = Scenario(objs["body"], objs.get("push"), objs["sim"], objs["physics"], controller)
+    controller = data.get("controller", "recovery")
+    if not isinstance(controller, str):
+        raise PushRecoveryError(f"controller{where_file} must be a string, got {controller!r}")
+    scenario = Scenario(objs["body"], objs.get("push"), objs["sim"], objs["physics"], controller, objs["params"])
     return scenario, objs["output"]
 
 
@@ -112,6 +125,8 @@ def make_controller(scenario: Scenario, character: Character):
     """The controller named by ``scenario.controller``."""
     if scenario.controller == "standing":
         return StandingController(character)
+    if scenario.controller == "recovery":
+        return RecoveryController(character, scenario.params, scenario.sim.settle)
     raise PushRecoveryError(f"unknown controller {scenario.controller!r}")  # pragma: no cover
 
 
@@ -119,7 +134,7 @@ def simulate(scenario: Scenario | None = None, character: Character | None = Non
     """Build the character (unless given), run the scenario and summarise it."""
     scenario = scenario or Scenario()
     ch = character or make_character(scenario.body, scenario.physics)
-    push = resolve_push(scenario.push, ch) if scenario.push is not None else None
+    push = resolve_push(scenario.push, ch, gain=scenario.params.a_PUSH) if scenario.push is not None else None
     sim = Simulation(ch, make_controller(scenario, ch), push, scenario.sim)
     rec, events = sim.run()
     summary = summarize(rec, events, push, scenario.sim.rest_speed)

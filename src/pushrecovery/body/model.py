@@ -441,9 +441,10 @@ def default_push_height(height: float) -> float:
 def standing_qpos(model: mujoco.MjModel) -> np.ndarray:
     """Generalized coordinates of the upright pose with the soles on the floor."""
     q = model.qpos0.copy()
-    # The root body is placed at the hip height already; lift by a tenth of a millimetre
-    # so the soles start just touching rather than penetrating.
-    q[2] += 1e-4
+    # The root body is placed at the hip height already; the soles start 0.1 mm into the
+    # floor, their resting depth under the body weight, so the contacts exist from the
+    # first step and nothing pops.
+    q[2] -= 1e-4
     return q
 
 

@@ -20,12 +20,16 @@ class Command:
         target_vel: PD target velocities thetadot_d [rad/s], or None for zero.
         tau_ff: feed-forward joint torques (Jacobian-transpose terms) [N·m].
         state: locomotion state (STANDING, STEP_RIGHT, STEP_LEFT, FALLEN).
+        kp, kd: when not None, the actuator gains to use from this tick on (the stance
+            and swing gain sets) [N·m/rad, N·m·s/rad].
     """
 
     target: np.ndarray
     target_vel: np.ndarray | None
     tau_ff: np.ndarray
     state: int = STANDING
+    kp: np.ndarray | None = None  # new (25,) actuator gains from this tick on, or None
+    kd: np.ndarray | None = None
 
 
 class Controller:

@@ -118,10 +118,11 @@ def direction_vector(angle_deg: float) -> np.ndarray:
     return np.array([-np.cos(a), np.sin(a), 0.0])
 
 
-def resolve_push(cfg: PushConfig, character, series: ForceSeries | None = None) -> Push:
+def resolve_push(cfg: PushConfig, character, series: ForceSeries | None = None, gain: float = 1.0) -> Push:
     """Turn a :class:`PushConfig` into a :class:`Push` for ``character``.
 
-    ``series`` is the force file already read (profile 'file').
+    ``series`` is the force file already read (profile 'file'); ``gain`` is the model's
+    push gain a_PUSH (1: the physical push), multiplying the force.
     """
     if cfg.profile == "file":
         if series is None:
@@ -143,7 +144,6 @@ def resolve_push(cfg: PushConfig, character, series: ForceSeries | None = None) 
             raise PushRecoveryError("give the push as peak force (--force N) or impulse (--impulse N·s)")
         peak = cfg.force if cfg.force is not None else cfg.impulse / (duration * profile.area)
     bid = character.body_id(cfg.body)
-    m = character.model
     d = character.new_data()
     lo, hi = body_vertical_extent(character, bid, d)
     from pushrecovery.body.model import default_push_height
@@ -155,7 +155,6 @@ def resolve_push(cfg: PushConfig, character, series: ForceSeries | None = None) 
         )
     world = np.array([d.xpos[bid][0], d.xpos[bid][1], z])
     local = d.xmat[bid].reshape(3, 3).T @ (world - d.xpos[bid])
-    del m
     return Push(
         profile,
         float(peak),

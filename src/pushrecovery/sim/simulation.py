@@ -28,7 +28,7 @@ from pushrecovery.balance.readouts import xcom
 from pushrecovery.body.character import Character
 from pushrecovery.body.sensors import SensorMap
 from pushrecovery.control.base import FALLEN, Controller
-from pushrecovery.control.pd import PDControl, actuator_gains
+from pushrecovery.control.pd import PDControl, actuator_gains, set_actuator_gains
 from pushrecovery.push.push import Push, apply_push
 from pushrecovery.sim.config import SimConfig, substeps
 from pushrecovery.sim.recording import Recording
@@ -121,6 +121,9 @@ class Simulation:
                         rec.extras[a] = np.full(n_ticks, np.nan)
                 for a in extras_names:
                     rec.extras[a][k] = ex[a]
+            if cmd.kp is not None:
+                set_actuator_gains(m, cmd.kp, cmd.kd)
+                pd = PDControl(cmd.kp, cmd.kd)
             pd.write(d.ctrl, cmd.target, cmd.target_vel, cmd.tau_ff)
             if push is not None:
                 if push.start - tc < t < push.end:

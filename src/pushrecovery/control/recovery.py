@@ -1,0 +1,395 @@
+"""The balance-recovery controller: the paper's full method (§4 feet, §5 full body).
+
+Each control tick (Fig. 2, right):
+
+1. **Balance assessment** — base of support from the soles on the floor, CoM, XCoM,
+   DtB, TtBoS, MoS (:mod:`pushrecovery.balance.support`).
+2. **Locomotion state machine** — stand, or step with the right / left leg
+   (:mod:`pushrecovery.stepping.state_machine`), the leg chosen from where the CoM is
+   heading; lateral steps are side steps or crossover steps.
+3. **Foot trajectory** — target and StepTime from the CoM velocity at the trigger
+   (eqs. 6-7), swing path and height spline (Fig. 5), closing step.
+4. **Inverse kinematics** — the swing leg follows the trajectory; the stance leg is
+   solved in reverse so the pelvis carries the CoM toward the midpoint of the final foot
+   positions (Fig. 6). The angles become PD targets, with stance and swing gain sets.
+5. **Full-body control** — Jacobian-transpose torques summed with the PD torques:
+   gravity compensation of the upper body and of the swing leg (eqs. 8-10), the body
+   weight on the stance leg(s), velocity compensation and CoM driving (eqs. 11-12) from
+   the stance foot to the head (:mod:`pushrecovery.control.wholebody`).
+
+Only joint torques come out; the feet's stickiness S is the shoe-floor friction of the
+contact model, set once per run.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from pushrecovery.balance.readouts import omega0
+from pushrecovery.balance.support import balance_measures, convex_hull
+from pushrecovery.body import anthropometry as A
+from pushrecovery.body import names
+from pushrecovery.body.character import Character
+from pushrecovery.body.joints import DOFS, N_DOF
+from pushrecovery.body.sensors import SensorMap
+from pushrecovery.control.base import FALLEN, STANDING, Command, Controller
+from pushrecovery.control.gains import gain_scale, joint_kind
+from pushrecovery.control.gravity import GravityCompensation
+from pushrecovery.control.wholebody import FootRootedChain
+from pushrecovery.ik.leg import LegGeometry, leg_ik
+from pushrecovery.params import ModelParams
+from pushrecovery.stepping.foot_target import StepPlan, heading_frame, plan_step
+from pushrecovery.stepping.state_machine import LocomotionStateMachine, other, swing_state
+from pushrecovery.stepping.swing import SwingTrajectory
+
+SIDES = ("r", "l")
+_LEG_DOF_NAMES = (
+    "hip_{s}_flex",
+    "hip_{s}_abd",
+    "hip_{s}_rot",
+    "knee_{s}_flex",
+    "ankle_{s}_flex",
+    "ankle_{s}_inv",
+    "ankle_{s}_rot",
+)
+
+
+def _rz(yaw: float) -> np.ndarray:
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _yaw_of(R: np.ndarray) -> float:
+    """Heading of a frame whose y axis is 'forward' (0: facing +y)."""
+    return math.atan2(-R[0, 1], R[1, 1])
+
+
+def stickiness_friction(S: float, base: float) -> float:
+    """Shoe-floor sliding friction for stickiness S: mu = 2 (1 - S) mu_0, at least 0.05."""
+    return max(0.05, 2.0 * (1.0 - S) * base)
+
+
+class RecoveryController(Controller):
+    """Stand, step and recover (paper §4-5) with the parameters ``params``.
+
+    Args:
+        character: the built character; its foot friction is set from ``params.S``.
+        params: the model parameters.
+    """
+
+    def __init__(self, character: Character, params: ModelParams, settle: float = 0.5):
+        self.ch = character
+        self.settle = settle
+        self.p = params
+        m = character.model
+        H, M = character.body.height, character.body.mass
+        self.H, self.M = H, M
+        self.sensors = SensorMap.of(m)
+        dof_index = {int(a): i for i, a in enumerate(character.dadr)}
+        self.leg_idx = {
+            s: np.array([dof_index[int(m.joint(n.format(s=s)).dofadr[0])] for n in _LEG_DOF_NAMES]) for s in SIDES
+        }
+        self.geom = LegGeometry((A.HIP_HEIGHT - A.KNEE_HEIGHT) * H, (A.KNEE_HEIGHT - A.ANKLE_HEIGHT) * H)
+        self.hip_off = {s: np.array([(1 if s == "r" else -1) * A.HIP_JOINT_X * H, 0.0, 0.0]) for s in SIDES}
+        self.hip_width = 2 * A.HIP_JOINT_X * H
+        flen = A.segment("foot").length * H
+        self.foot_length = flen
+        self.sole_local = np.array([0.0, (0.5 - A.HEEL_FRACTION) * flen, -A.ANKLE_HEIGHT * H])
+        self.foot_body = {s: m.body(f"foot_{s}").id for s in SIDES}
+        self.foot_geom = {s: m.geom(f"foot_{s}_geom").id for s in SIDES}
+        sx, sy, sz = m.geom_size[self.foot_geom["r"]]
+        self.corners_local = np.array([[x, y, -sz] for x in (-sx, sx) for y in (-sy, sy)])  # (4, 3)
+        self.pelvis = m.body(names.ROOT_BODY).id
+        self.omega0 = omega0(character.leg_length)
+        self.pelvis_z0 = float(character.qpos_stand[2])
+        # stance legs: straight on the knee stop in double support (as in quiet standing),
+        # slightly bent (about 5 deg) in single support
+        self.reach_double = self.geom.reach
+        self.reach_single = 0.998 * self.geom.reach
+        self.com_off0 = None
+        # gains: stance and swing sets, (25,) each
+        skp, skd = gain_scale(M, H)
+        kp_st = np.array([params.gains(joint_kind(d.joint))[0] for d in DOFS]) * skp
+        kd_st = np.array([params.gains(joint_kind(d.joint))[1] for d in DOFS]) * skd
+        kp_sw, kd_sw = kp_st.copy(), kd_st.copy()
+        for s in SIDES:
+            for i, joint in zip(self.leg_idx[s], ("hip",) * 3 + ("knee",) + ("ankle",) * 3, strict=True):
+                kp_sw[i], kd_sw[i] = params.gains(joint, swing=True)
+                kp_sw[i] *= skp
+                kd_sw[i] *= skd
+        self.kp_stance, self.kd_stance = kp_st, kd_st
+        self.kp_swing, self.kd_swing = kp_sw, kd_sw
+        upper = [m.body(n).id for n in names.UPPER_BODY]
+        self.upper_gc = GravityCompensation(m, upper, character.dadr)
+        self.upper_idx = np.array([dof_index[int(a)] for a in self.upper_gc.dofs])
+        self.leg_gc = {}
+        for s in SIDES:
+            gc = GravityCompensation(m, [m.body(b).id for b in names.leg_bodies(s)], character.dadr)
+            self.leg_gc[s] = (gc, np.array([dof_index[int(a)] for a in gc.dofs]))
+        self.chain = {s: FootRootedChain(m, s, dof_index) for s in SIDES}
+        self.weight = M * 9.81
+        self.k_vel = params.a_VEL * M / 70.0
+        self.k_com = params.a_CoM * M / 70.0
+        mu = stickiness_friction(params.S, character.body.friction)
+        for s in SIDES:
+            m.geom_friction[self.foot_geom[s], 0] = mu
+        self.sm = LocomotionStateMachine(params.T)
+        self._extras: dict[str, float] = {}
+        self.reset(None)
+
+    # -- bookkeeping -------------------------------------------------------------------
+    def reset(self, data) -> None:
+        self.sm.reset()
+        self.plan: StepPlan | None = None
+        self.traj: SwingTrajectory | None = None
+        self.stepped = False
+        self.n_steps = 0
+        self.step_kinds: list[str] = []
+        self.pelvis_start = None
+        self.com_start = None
+        self.yaw = 0.0
+        self._gains_sent = None
+        self._cmd = Command(np.zeros(N_DOF), None, np.zeros(N_DOF), STANDING)
+
+    def extras(self) -> dict[str, float]:
+        return self._extras
+
+    # -- readouts ----------------------------------------------------------------------
+    def _feet(self, d):
+        sd = d.sensordata
+        grounded, fz, sole, R = {}, {}, {}, {}
+        swing = self.sm.swing if self.traj is not None else None
+        for k, s in enumerate(SIDES):
+            g = sd[self.sensors.grf[k]]
+            fz[s] = max(float(g[3]), 0.0)
+            R[s] = d.xmat[self.foot_body[s]].reshape(3, 3)
+            sole[s] = d.xpos[self.foot_body[s]] + R[s] @ self.sole_local
+            if s == swing:
+                grounded[s] = g[0] > 0.5
+            else:
+                # a stance foot counts as support while a sole corner is within 5 mm of the
+                # floor: contacts flicker on a rocking foot, the support does not
+                low = d.geom_xpos[self.foot_geom[s]][2] + float(
+                    np.min(self.corners_local @ d.geom_xmat[self.foot_geom[s]].reshape(3, 3)[2])
+                )
+                grounded[s] = g[0] > 0.5 or low < 0.005
+        return grounded, fz, sole, R
+
+    def _support(self, d, grounded) -> np.ndarray:
+        pts = []
+        for s in SIDES:
+            if grounded[s]:
+                g = self.foot_geom[s]
+                c = d.geom_xpos[g]
+                Rg = d.geom_xmat[g].reshape(3, 3)
+                pts.append(c[None, :2] + (self.corners_local @ Rg.T)[:, :2])
+        if not pts:
+            return np.zeros((0, 2))
+        return convex_hull(np.concatenate(pts))
+
+    # -- decisions ---------------------------------------------------------------------
+    def _choose(self, vel, fz, sole) -> tuple[str, bool]:
+        """Swing leg and whether the step is a crossover, from where the CoM heads."""
+        fwd, right = heading_frame(self.yaw)
+        v_r = float(vel[:2] @ right)
+        if abs(v_r) > 0.5 * abs(float(vel[:2] @ fwd)) or abs(v_r) > self.p.crossover_speed:
+            toward = "r" if v_r > 0 else "l"
+            if abs(v_r) > self.p.crossover_speed:
+                return other(toward), True  # the unloaded leg crosses over
+            return toward, False  # side step with the leg on the side of motion
+        return ("r" if fz["r"] <= fz["l"] else "l"), False  # the less loaded leg
+
+    def _start_step(self, side, crossover, t, d, com, vel, sole, closing=False):
+        stance = other(side)
+        if closing:
+            fwd, right = heading_frame(self.yaw)
+            sign = 1.0 if side == "r" else -1.0
+            target = sole[stance][:2] + sign * self.hip_width * right
+            from pushrecovery.stepping.foot_target import step_time
+
+            plan = StepPlan(side, sole[side][:2].copy(), target, step_time(self.p.a2, self.p.b2, 0.5), False, True)
+        else:
+            plan = plan_step(
+                side,
+                sole[side][:2],
+                sole[stance][:2],
+                vel[:2],
+                self.H,
+                self.yaw,
+                self.p.a1,
+                self.p.a2,
+                self.p.b2,
+                self.hip_width,
+                self.foot_length,
+                crossover,
+            )
+            if plan.duration < self.p.T_f:
+                return False  # micro-step filter
+        self.plan = plan
+        self.traj = SwingTrajectory(plan, t, self.H, self.p.H_s, self.yaw, detour=0.5 * self.foot_length)
+        self.pelvis_start = d.xpos[self.pelvis].copy()
+        self.com_start = com.copy()
+        self.n_steps += 1
+        self.stepped = True
+        self.step_kinds.append("closing" if closing else ("crossover" if crossover else "side"))
+        return True
+
+    # -- the tick ----------------------------------------------------------------------
+    def control(self, d, t: float) -> Command:
+        p = self.p
+        cmd = self._cmd
+        com = d.subtree_com[0].copy()
+        vel = d.sensordata[self.sensors.com_vel].copy()
+        grounded, fz, sole, Rf = self._feet(d)
+        if t == 0.0 or self.com_off0 is None:
+            ankles = 0.5 * (d.xpos[self.foot_body["r"]][:2] + d.xpos[self.foot_body["l"]][:2])
+            self.com_off0 = d.xpos[self.pelvis][:2] - com[:2]  # pelvis relative to CoM
+            self.com_rel0 = com[:2] - ankles  # CoM relative to the ankles' midpoint
+            self.yaw = 0.5 * (_yaw_of(Rf["r"]) + _yaw_of(Rf["l"]))
+        poly = self._support(d, grounded)
+        bm = balance_measures(poly, com, vel, self.omega0)
+        fallen = com[2] < 0.75 * self.ch.com_height
+        step_done = False
+        if self.traj is not None:
+            phi = self.traj.phase(t)
+            sw = self.plan.side
+            step_done = (phi >= 0.6 and grounded[sw]) or phi >= 2.0
+        if t < self.settle:
+            bm = dataclasses.replace(bm, ttbos=math.inf)  # no stepping while settling
+        prev = self.sm.state
+        if prev == STANDING:
+            side, cross = self._choose(vel, fz, sole) if bm.ttbos < p.T else ("r", False)
+        else:
+            side, cross = (other(self.sm.swing), None) if self.sm.swing else ("r", False)
+        tr = self.sm.update(bm.ttbos, step_done, fallen, side)
+        if tr.start:
+            if cross is None:  # a re-step with the other leg: never a crossover
+                cross = False
+            if not self._start_step(tr.side, cross, t, d, com, vel, sole):
+                self.sm.cancel()
+                self.traj = None
+        elif tr.stop:
+            self.traj = None
+            self.plan = None
+        if self.sm.state == STANDING and self.stepped and bm.ttbos >= p.T and float(np.hypot(*vel[:2])) < 0.15:
+            gap = float(np.linalg.norm(sole["r"][:2] - sole["l"][:2]))
+            if gap > p.closing_distance * self.H and grounded["r"] and grounded["l"]:
+                # the trailing foot (farther from the CoM) closes up
+                trail = (
+                    "r" if np.linalg.norm(sole["r"][:2] - com[:2]) > np.linalg.norm(sole["l"][:2] - com[:2]) else "l"
+                )
+                self.sm.state, self.sm.swing = swing_state(trail), trail
+                self._start_step(trail, False, t, d, com, vel, sole, closing=True)
+
+        target = cmd.target
+        tau = cmd.tau_ff
+        tau[:] = 0.0
+        tau[self.upper_idx] = self.upper_gc.hinge_torques(d)
+        state = self.sm.state
+        Rp = d.xmat[self.pelvis].reshape(3, 3)
+        ppos = d.xpos[self.pelvis]
+        if state == FALLEN:
+            target[:] = 0.0
+        elif state == STANDING:
+            self._double_stance(d, sole, Rf, target)
+            wsum = fz["r"] + fz["l"]
+            w = {s: (fz[s] / wsum if wsum > 1e-6 else 0.5) for s in SIDES}
+            # double support: the straight legs carry the weight on their knee stops, as
+            # in quiet standing; velocity compensation acts through both chains
+            f_vel = np.array([-self.k_vel * vel[0], -self.k_vel * vel[1], 0.0])
+            for s in SIDES:
+                if w[s] > 0:
+                    t_leg, t_tr = self.chain[s].torques(d, w[s] * f_vel)
+                    tau[self.chain[s].leg_idx] += t_leg
+                    tau[self.chain[s].trunk_idx] += t_tr
+        else:
+            sw = self.sm.swing
+            st = other(sw)
+            x_sole = self.traj.position(t)
+            yaw_f = self.yaw
+            Rfd = _rz(yaw_f)
+            ankle_w = x_sole - Rfd @ self.sole_local
+            hip_w = ppos + Rp @ self.hip_off[sw]
+            sol = leg_ik(self.geom, Rp.T @ (ankle_w - hip_w), Rp.T @ Rfd, sw, min_knee=0.05)
+            target[self.leg_idx[sw]] = sol.as_array()
+            phi = min(max(self.traj.phase(t), 0.0), 1.0)
+            # final foot positions as ankle points (the soles' centres lie ahead of them)
+            ank_target = self.plan.target - (Rfd @ self.sole_local)[:2]
+            mid = 0.5 * (d.xpos[self.foot_body[st]][:2] + ank_target) + self.com_rel0
+            com_des = (1 - phi) * self.com_start[:2] + phi * mid
+            self._stance_leg(st, com_des + self.com_off0, d, Rf[st], target, self.reach_single, z_max=self.pelvis_z0)
+            gc, idx = self.leg_gc[sw]
+            tau[idx] += gc.hinge_torques(d)
+            f = np.array([*(self.k_com * (mid - com[:2]) - self.k_vel * vel[:2]), 0.0])
+            t_leg, t_tr = self.chain[st].torques(d, f)
+            t_w, _ = self.chain[st].torques(d, np.array([0.0, 0.0, self.weight]), trunk=False)
+            tau[self.chain[st].leg_idx] += t_leg + t_w
+            tau[self.chain[st].trunk_idx] += t_tr
+        # gains of this state: swing set on the swing leg
+        sw = self.sm.swing if state not in (STANDING, FALLEN) else None
+        if sw != self._gains_sent:
+            kp, kd = self.kp_stance.copy(), self.kd_stance.copy()
+            if sw is not None:
+                kp[self.leg_idx[sw]] = self.kp_swing[self.leg_idx[sw]]
+                kd[self.leg_idx[sw]] = self.kd_swing[self.leg_idx[sw]]
+            cmd.kp, cmd.kd = kp, kd
+            self._gains_sent = sw
+        else:
+            cmd.kp = cmd.kd = None
+        cmd.state = state
+        ex = self._extras
+        ex["ttbos_s"] = bm.ttbos if math.isfinite(bm.ttbos) else (99.0 if bm.ttbos > 0 else -99.0)
+        ex["dtb_m"] = bm.dtb if math.isfinite(bm.dtb) else -99.0
+        ex["mos_m"] = bm.mos if math.isfinite(bm.mos) else -99.0
+        tgt = self.plan.target if (self.plan is not None and self.traj is not None) else (math.nan, math.nan)
+        ex["step_target_x_m"], ex["step_target_y_m"] = tgt[0], tgt[1]
+        if self.traj is not None and state not in (STANDING, FALLEN):
+            xs = self.traj.position(t)
+            ex["swing_x_m"], ex["swing_y_m"], ex["swing_z_m"] = xs
+        else:
+            ex["swing_x_m"] = ex["swing_y_m"] = ex["swing_z_m"] = math.nan
+        ex["step_kind"] = (
+            float({"side": 1, "crossover": 2, "closing": 3}[self.step_kinds[-1]])
+            if (self.step_kinds and state not in (STANDING, FALLEN))
+            else 0.0
+        )
+        return cmd
+
+    # -- inverse kinematics of the stance leg(s) ---------------------------------------
+    def _planted_ankle(self, d, side) -> np.ndarray:
+        """Ankle position of a stance foot put flat on the floor where it is (3,) [m]."""
+        a = d.xpos[self.foot_body[side]].copy()
+        a[2] = -self.sole_local[2]
+        return a
+
+    def _stance_leg(self, side, pel_xy, d, R_foot, target, reach, z_max=None) -> None:
+        """Reverse IK: the stance foot stays planted, the pelvis goes to ``pel_xy``, upright,
+        as high as the leg allows (nearly straight) but not above ``z_max``."""
+        Rp = _rz(self.yaw)
+        ankle = self._planted_ankle(d, side)
+        off = Rp @ self.hip_off[side]
+        rel = ankle[:2] - (pel_xy + off[:2])
+        horiz = float(np.hypot(*rel))
+        z = ankle[2] + math.sqrt(max(reach**2 - horiz**2, 0.25 * reach**2))
+        if z_max is not None:
+            z = min(z, z_max)
+        hip = np.array([pel_xy[0] + off[0], pel_xy[1] + off[1], z])
+        # the grounded foot is held flat at its own heading
+        sol = leg_ik(self.geom, Rp.T @ (ankle - hip), Rp.T @ _rz(_yaw_of(R_foot)), side)
+        target[self.leg_idx[side]] = sol.as_array()
+
+    def _double_stance(self, d, sole, Rf, target) -> None:
+        mid = 0.5 * (d.xpos[self.foot_body["r"]][:2] + d.xpos[self.foot_body["l"]][:2]) + self.com_rel0
+        pel = mid + self.com_off0
+        # one pelvis height for both legs: the lower of the two legs' reach
+        Rp = _rz(self.yaw)
+        z = self.pelvis_z0
+        for s in SIDES:
+            ankle = self._planted_ankle(d, s)
+            rel = ankle[:2] - (pel + (Rp @ self.hip_off[s])[:2])
+            z = min(z, ankle[2] + math.sqrt(max(self.reach_double**2 - float(rel @ rel), 0.25 * self.reach_double**2)))
+        for s in SIDES:
+            self._stance_leg(s, pel, d, Rf[s], target, self.reach_double, z_max=z)

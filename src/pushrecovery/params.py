@@ -1,0 +1,141 @@
+"""The model's parameter set: every tunable number of the balance-recovery method.
+
+One frozen, named, documented set with bounds (mujoco ``sysid``'s ``Parameter`` style):
+the calibration sees it as a flat vector (:meth:`ModelParams.as_vector` /
+:meth:`ModelParams.from_vector`), everything else by name. It loads from the ``[params]``
+table of a TOML file; an unknown key is an error.
+
+Joint gains are given for the reference body (70 kg, 1.75 m) and scaled to the body as
+in :mod:`pushrecovery.control.gains`; the stance and swing legs have separate gains, as
+in the reference implementation.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from pushrecovery.errors import PushRecoveryError, check_finite
+
+
+@dataclass(frozen=True)
+class Bound:
+    """Documentation and calibration bounds of one parameter."""
+
+    lo: float
+    hi: float
+    unit: str
+    doc: str
+
+
+_GAIN_JOINTS = ("waist", "hip", "knee", "ankle", "swing_hip", "swing_knee", "swing_ankle", "shoulder", "elbow")
+
+
+@dataclass(frozen=True)
+class ModelParams:
+    """Parameters of the balance-recovery controller (defaults: our starting values).
+
+    See :data:`BOUNDS` for each parameter's unit, meaning and calibration range.
+    """
+
+    T: float = 0.5
+    a1: float = 1.0 / 1.75
+    a2: float = 0.1845
+    b2: float = 0.2722
+    T_f: float = 0.25
+    H_s: float = 1.0
+    S: float = 0.5
+    a_VEL: float = 40.0
+    a_CoM: float = 40.0
+    a_PUSH: float = 1.0
+    crossover_speed: float = 0.25
+    closing_distance: float = 0.23
+    kp_waist: float = 700.0
+    kd_waist: float = 80.0
+    kp_hip: float = 700.0
+    kd_hip: float = 80.0
+    kp_knee: float = 900.0
+    kd_knee: float = 80.0
+    kp_ankle: float = 800.0
+    kd_ankle: float = 150.0
+    kp_swing_hip: float = 300.0
+    kd_swing_hip: float = 30.0
+    kp_swing_knee: float = 200.0
+    kd_swing_knee: float = 15.0
+    kp_swing_ankle: float = 50.0
+    kd_swing_ankle: float = 5.0
+    kp_shoulder: float = 60.0
+    kd_shoulder: float = 6.0
+    kp_elbow: float = 30.0
+    kd_elbow: float = 3.0
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            v = check_finite(f"parameter {f.name}", getattr(self, f.name))
+            b = BOUNDS[f.name]
+            if not b.lo <= v <= b.hi:
+                raise PushRecoveryError(
+                    f"parameter {f.name} = {v!r} {b.unit} is out of range: must be between {b.lo:g} and {b.hi:g}"
+                )
+
+    @staticmethod
+    def names() -> tuple[str, ...]:
+        return tuple(f.name for f in dataclasses.fields(ModelParams))
+
+    def as_vector(self, names: tuple[str, ...] | None = None) -> np.ndarray:
+        """Values of ``names`` (default: all) as a flat vector."""
+        return np.array([getattr(self, n) for n in (names or self.names())], float)
+
+    def from_vector(self, x: np.ndarray, names: tuple[str, ...] | None = None) -> ModelParams:
+        """A copy with ``names`` set from the flat vector ``x``."""
+        names = names or self.names()
+        return dataclasses.replace(self, **{n: float(v) for n, v in zip(names, x, strict=True)})
+
+    def gains(self, joint: str, swing: bool = False) -> tuple[float, float]:
+        """(Kp, Kd) of a joint kind at the reference body [N·m/rad, N·m·s/rad]."""
+        key = f"swing_{joint}" if swing and f"kp_swing_{joint}" in BOUNDS else joint
+        return getattr(self, f"kp_{key}"), getattr(self, f"kd_{key}")
+
+
+def bounds_of(names: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """(lower, upper) calibration bounds of ``names``."""
+    return np.array([BOUNDS[n].lo for n in names]), np.array([BOUNDS[n].hi for n in names])
+
+
+def _gain_bounds() -> dict[str, Bound]:
+    out = {}
+    for j in _GAIN_JOINTS:
+        out[f"kp_{j}"] = Bound(
+            1.0, 3000.0, "N·m/rad", f"PD stiffness of the {j.replace('_', ' ')} joint (70 kg, 1.75 m)"
+        )
+        out[f"kd_{j}"] = Bound(
+            0.0, 400.0, "N·m·s/rad", f"PD damping of the {j.replace('_', ' ')} joint (70 kg, 1.75 m)"
+        )
+    return out
+
+
+BOUNDS: dict[str, Bound] = {
+    "T": Bound(0.1, 1.5, "s", "TtBoS threshold below which a step is triggered (Fig. 4)"),
+    "a1": Bound(0.1, 1.5, "s/m", "foot target gain: displacement = a1 · height · v_CoM at trigger (eq. 6)"),
+    "a2": Bound(0.05, 0.6, "s", "step time intercept: StepTime = a2 + b2 |v| (eq. 7)"),
+    "b2": Bound(0.0, 1.0, "s²/m", "step time slope on the CoM speed at trigger (eq. 7)"),
+    "T_f": Bound(0.0, 0.5, "s", "micro-step filter: a step whose StepTime is below T_f is not taken"),
+    "H_s": Bound(0.2, 3.0, "-", "swing height gain: peak foot height = H_s · 0.15 · step length + clearance"),
+    "S": Bound(
+        0.0, 1.0, "-", "foot stickiness: shoe-floor friction mu = 2 (1 - S) mu_0 (0: twice the body friction, 1: ice)"
+    ),
+    "a_VEL": Bound(0.0, 400.0, "N·s/m", "velocity compensation F_VEL = -a_VEL (m/70 kg) v_CoM (eq. 11)"),
+    "a_CoM": Bound(0.0, 600.0, "N/m", "CoM driving F_CoM = a_CoM (m/70 kg) (x_des - x_CoM) while stepping (eq. 12)"),
+    "a_PUSH": Bound(0.2, 3.0, "-", "push gain: the simulated push is a_PUSH times the requested one (1 = physical)"),
+    "crossover_speed": Bound(0.0, 2.0, "m/s", "lateral CoM speed at trigger above which a crossover step is taken"),
+    "closing_distance": Bound(0.05, 0.6, "-", "feet farther apart than this fraction of H get a closing step"),
+    **_gain_bounds(),
+}
+assert set(BOUNDS) == set(ModelParams.names())
+
+
+def default_params() -> ModelParams:
+    """The package's default parameter set."""
+    return ModelParams()

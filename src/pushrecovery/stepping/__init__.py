@@ -1,0 +1,1 @@
+"""Feet motion strategy (paper §4): state machine, foot targets, swing trajectories."""

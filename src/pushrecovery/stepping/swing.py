@@ -1,0 +1,74 @@
+"""Swing-foot trajectory (paper Fig. 5).
+
+On the ground plane the sole centre moves on the straight line from lift-off to target,
+linearly in the phase phi = (t - t0) / StepTime; a crossover adds a detour in front of
+the stance leg (a half-sine bulge forward) so the swing foot goes around it. The height
+follows a Catmull-Rom spline through (phi, h / h_peak) knots, scaled by
+
+    h_peak = H_s · (0.15 · step length + 0.03 · H)
+
+so it grows with the step distance (gain H_s); the last knot is below the floor, so the
+foot is pressed down to a firm touch-down. After phi = 1 the target keeps sinking until
+contact.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pushrecovery.stepping.foot_target import StepPlan, heading_frame
+
+#: (phase, height / peak height) knots of the swing height.
+HEIGHT_KNOTS = ((0.0, 0.0), (0.2, 0.9), (0.45, 1.0), (0.8, 0.45), (1.0, -0.08))
+
+
+def catmull_rom(knots: tuple[tuple[float, float], ...], x: float) -> float:
+    """Value at x of the centripetal-free (uniform) Catmull-Rom spline through ``knots``."""
+    xs = [k[0] for k in knots]
+    ys = [k[1] for k in knots]
+    if x <= xs[0]:
+        return ys[0]
+    if x >= xs[-1]:
+        return ys[-1]
+    i = max(j for j in range(len(xs) - 1) if xs[j] <= x)
+    x0, x1 = xs[i], xs[i + 1]
+    p0 = ys[i - 1] if i > 0 else 2 * ys[i] - ys[i + 1]
+    p1, p2 = ys[i], ys[i + 1]
+    p3 = ys[i + 2] if i + 2 < len(ys) else 2 * ys[i + 1] - ys[i]
+    u = (x - x0) / (x1 - x0)
+    return 0.5 * (
+        2 * p1 + (-p0 + p2) * u + (2 * p0 - 5 * p1 + 4 * p2 - p3) * u**2 + (-p0 + 3 * p1 - 3 * p2 + p3) * u**3
+    )
+
+
+class SwingTrajectory:
+    """Sole-centre path of one step.
+
+    Args:
+        plan: the step.
+        t0: lift-off time [s].
+        height: body height H [m].
+        H_s: swing height gain.
+        yaw: heading for the crossover detour [rad].
+        detour: forward bulge of a crossover path [m].
+    """
+
+    def __init__(self, plan: StepPlan, t0: float, height: float, H_s: float, yaw: float, detour: float = 0.0):
+        self.plan = plan
+        self.t0 = t0
+        self.peak = H_s * (0.15 * plan.length + 0.03 * height)
+        self.fwd, _ = heading_frame(yaw)
+        self.detour = detour if plan.crossover else 0.0
+
+    def phase(self, t: float) -> float:
+        return (t - self.t0) / self.plan.duration
+
+    def position(self, t: float) -> np.ndarray:
+        """(3,) desired sole centre at time t [m] (z: height above the floor)."""
+        phi = self.phase(t)
+        u = min(max(phi, 0.0), 1.0)
+        xy = (1 - u) * self.plan.start + u * self.plan.target + self.detour * np.sin(np.pi * u) * self.fwd
+        z = self.peak * catmull_rom(HEIGHT_KNOTS, u)
+        if phi > 1.0:
+            z -= 0.2 * (phi - 1.0) * self.plan.duration  # keep lowering until contact
+        return np.array([xy[0], xy[1], z])
