@@ -51,7 +51,7 @@ class ModelParams:
     a_CoM: float = 40.0
     a_PUSH: float = 1.0
     crossover_speed: float = 0.25
-    closing_distance: float = 0.23
+    closing_distance: float = 0.6
     kp_waist: float = 700.0
     kd_waist: float = 80.0
     kp_hip: float = 700.0
@@ -60,12 +60,12 @@ class ModelParams:
     kd_knee: float = 80.0
     kp_ankle: float = 800.0
     kd_ankle: float = 150.0
-    kp_swing_hip: float = 300.0
-    kd_swing_hip: float = 30.0
-    kp_swing_knee: float = 200.0
-    kd_swing_knee: float = 15.0
-    kp_swing_ankle: float = 50.0
-    kd_swing_ankle: float = 5.0
+    kp_swing_hip: float = 400.0
+    kd_swing_hip: float = 40.0
+    kp_swing_knee: float = 300.0
+    kd_swing_knee: float = 25.0
+    kp_swing_ankle: float = 80.0
+    kd_swing_ankle: float = 8.0
     kp_shoulder: float = 60.0
     kd_shoulder: float = 6.0
     kp_elbow: float = 30.0
@@ -130,7 +130,7 @@ BOUNDS: dict[str, Bound] = {
     "a_CoM": Bound(0.0, 600.0, "N/m", "CoM driving F_CoM = a_CoM (m/70 kg) (x_des - x_CoM) while stepping (eq. 12)"),
     "a_PUSH": Bound(0.2, 3.0, "-", "push gain: the simulated push is a_PUSH times the requested one (1 = physical)"),
     "crossover_speed": Bound(0.0, 2.0, "m/s", "lateral CoM speed at trigger above which a crossover step is taken"),
-    "closing_distance": Bound(0.05, 0.6, "-", "feet farther apart than this fraction of H get a closing step"),
+    "closing_distance": Bound(0.05, 1.0, "-", "feet farther apart than this fraction of H get a closing step"),
     **_gain_bounds(),
 }
 assert set(BOUNDS) == set(ModelParams.names())

@@ -41,7 +41,7 @@ from pushrecovery.control.gravity import GravityCompensation
 from pushrecovery.control.wholebody import FootRootedChain
 from pushrecovery.ik.leg import LegGeometry, leg_ik
 from pushrecovery.params import ModelParams
-from pushrecovery.stepping.foot_target import StepPlan, heading_frame, plan_step
+from pushrecovery.stepping.foot_target import StepPlan, heading_frame, plan_step, step_time
 from pushrecovery.stepping.state_machine import LocomotionStateMachine, other, swing_state
 from pushrecovery.stepping.swing import SwingTrajectory
 
@@ -100,6 +100,8 @@ class RecoveryController(Controller):
         self.sole_local = np.array([0.0, (0.5 - A.HEEL_FRACTION) * flen, -A.ANKLE_HEIGHT * H])
         self.foot_body = {s: m.body(f"foot_{s}").id for s in SIDES}
         self.foot_geom = {s: m.geom(f"foot_{s}_geom").id for s in SIDES}
+        self.thigh_body = {s: m.body(f"thigh_{s}").id for s in SIDES}
+        self.hip_jnt = {s: np.array([m.joint(f"hip_{s}_{a}").id for a in ("flex", "abd", "rot")]) for s in SIDES}
         sx, sy, sz = m.geom_size[self.foot_geom["r"]]
         self.corners_local = np.array([[x, y, -sz] for x in (-sx, sx) for y in (-sy, sy)])  # (4, 3)
         self.pelvis = m.body(names.ROOT_BODY).id
@@ -109,6 +111,7 @@ class RecoveryController(Controller):
         # slightly bent (about 5 deg) in single support
         self.reach_double = self.geom.reach
         self.reach_single = 0.998 * self.geom.reach
+        self.k_pelvis = 0.5  # fraction of the CoM error the stance IK moves the pelvis by
         self.com_off0 = None
         # gains: stance and swing sets, (25,) each
         skp, skd = gain_scale(M, H)
@@ -146,6 +149,8 @@ class RecoveryController(Controller):
         self.plan: StepPlan | None = None
         self.traj: SwingTrajectory | None = None
         self.stepped = False
+        self.last_swing: str | None = None
+        self.closed = False  # one closing step per recovery
         self.n_steps = 0
         self.step_kinds: list[str] = []
         self.pelvis_start = None
@@ -153,6 +158,10 @@ class RecoveryController(Controller):
         self.yaw = 0.0
         self._gains_sent = None
         self._cmd = Command(np.zeros(N_DOF), None, np.zeros(N_DOF), STANDING)
+        self._target_vel = np.zeros(N_DOF)
+        self._prev_target = None
+        self._prev_state = None
+        self._prev_t = None
 
     def extras(self) -> dict[str, float]:
         return self._extras
@@ -196,21 +205,37 @@ class RecoveryController(Controller):
         fwd, right = heading_frame(self.yaw)
         v_r = float(vel[:2] @ right)
         if abs(v_r) > 0.5 * abs(float(vel[:2] @ fwd)) or abs(v_r) > self.p.crossover_speed:
+            # Lateral: the CoM loads the leg on the side of motion, so the unloaded leg moves
+            # first — across the stance leg (crossover) when fast, else next to it (a side
+            # step; the loaded leg then steps out sideways on the next step).
             toward = "r" if v_r > 0 else "l"
-            if abs(v_r) > self.p.crossover_speed:
-                return other(toward), True  # the unloaded leg crosses over
-            return toward, False  # side step with the leg on the side of motion
-        return ("r" if fz["r"] <= fz["l"] else "l"), False  # the less loaded leg
+            return other(toward), abs(v_r) > self.p.crossover_speed
+        # forward / backward: the trailing foot (farther behind along the motion) steps;
+        # with the feet side by side, the less loaded one
+        speed = float(np.hypot(vel[0], vel[1]))
+        if speed > 1e-6:
+            u = vel[:2] / speed
+            behind = {s: -float(sole[s][:2] @ u) for s in SIDES}
+            if abs(behind["r"] - behind["l"]) > 0.03:
+                return ("r" if behind["r"] > behind["l"] else "l"), False
+        return ("r" if fz["r"] <= fz["l"] else "l"), False
 
     def _start_step(self, side, crossover, t, d, com, vel, sole, closing=False):
         stance = other(side)
         if closing:
+            # Under the body: on one foot the CoM, behind the lead foot by x0, falls back
+            # as x0 cosh(omega0 T) during the swing; the trailing foot lands there (and
+            # never past where it is), a hip width beside the lead foot.
             fwd, right = heading_frame(self.yaw)
             sign = 1.0 if side == "r" else -1.0
-            target = sole[stance][:2] + sign * self.hip_width * right
-            from pushrecovery.stepping.foot_target import step_time
-
-            plan = StepPlan(side, sole[side][:2].copy(), target, step_time(self.p.a2, self.p.b2, 0.5), False, True)
+            duration = step_time(self.p.a2, self.p.b2, 0.5)
+            lead = d.xpos[self.foot_body[stance]][:2]
+            x0 = float((com[:2] - self.com_rel0 - lead) @ fwd)
+            x_land = x0 * math.cosh(self.omega0 * duration)
+            x_trail = float((d.xpos[self.foot_body[side]][:2] - lead) @ fwd)
+            x_land = min(max(x_land, min(x_trail, 0.0)), max(x_trail, 0.0))
+            target = sole[stance][:2] + sign * self.hip_width * right + x_land * fwd
+            plan = StepPlan(side, sole[side][:2].copy(), target, duration, False, True)
         else:
             plan = plan_step(
                 side,
@@ -229,6 +254,9 @@ class RecoveryController(Controller):
             if plan.duration < self.p.T_f:
                 return False  # micro-step filter
         self.plan = plan
+        self.last_swing = side
+        if not closing:
+            self.closed = False
         self.traj = SwingTrajectory(plan, t, self.H, self.p.H_s, self.yaw, detour=0.5 * self.foot_length)
         self.pelvis_start = d.xpos[self.pelvis].copy()
         self.com_start = com.copy()
@@ -274,13 +302,18 @@ class RecoveryController(Controller):
         elif tr.stop:
             self.traj = None
             self.plan = None
-        if self.sm.state == STANDING and self.stepped and bm.ttbos >= p.T and float(np.hypot(*vel[:2])) < 0.15:
+        if (
+            self.sm.state == STANDING
+            and self.stepped
+            and not self.closed
+            and bm.ttbos >= p.T
+            and float(np.hypot(*vel[:2])) < 0.05
+        ):
             gap = float(np.linalg.norm(sole["r"][:2] - sole["l"][:2]))
-            if gap > p.closing_distance * self.H and grounded["r"] and grounded["l"]:
-                # the trailing foot (farther from the CoM) closes up
-                trail = (
-                    "r" if np.linalg.norm(sole["r"][:2] - com[:2]) > np.linalg.norm(sole["l"][:2] - com[:2]) else "l"
-                )
+            if gap > p.closing_distance * self.H and grounded["r"] and grounded["l"] and self.last_swing:
+                # Closing step: the trailing foot comes up under the body (see _start_step)
+                self.closed = True
+                trail = other(self.last_swing)
                 self.sm.state, self.sm.swing = swing_state(trail), trail
                 self._start_step(trail, False, t, d, com, vel, sole, closing=True)
 
@@ -294,7 +327,7 @@ class RecoveryController(Controller):
         if state == FALLEN:
             target[:] = 0.0
         elif state == STANDING:
-            self._double_stance(d, sole, Rf, target)
+            self._double_stance(d, sole, Rf, target, t)
             wsum = fz["r"] + fz["l"]
             w = {s: (fz[s] / wsum if wsum > 1e-6 else 0.5) for s in SIDES}
             # double support: the straight legs carry the weight on their knee stops, as
@@ -308,22 +341,61 @@ class RecoveryController(Controller):
         else:
             sw = self.sm.swing
             st = other(sw)
+            if not self.plan.closing and self.traj.phase(t) < 0.7:
+                # Going beyond the paper, which fixes the target at the trigger: eq. 6 is
+                # re-evaluated until 70% of the swing, so a push that goes on after the
+                # trigger still gets a step long enough. The velocity is that of the body
+                # without the swing leg: the leg's own motion would feed back into its target.
+                thigh = self.thigh_body[sw]
+                m_leg = self.ch.model.body_subtreemass[thigh]
+                v_body = (self.M * vel[:2] - m_leg * d.subtree_linvel[thigh][:2]) / (self.M - m_leg)
+                new = plan_step(
+                    sw,
+                    self.plan.start,
+                    sole[st][:2],
+                    v_body,
+                    self.H,
+                    self.yaw,
+                    p.a1,
+                    p.a2,
+                    p.b2,
+                    self.hip_width,
+                    self.foot_length,
+                    self.plan.crossover,
+                )
+                self.traj.retarget(new.target)
+                self.plan = self.traj.plan
             x_sole = self.traj.position(t)
             yaw_f = self.yaw
             Rfd = _rz(yaw_f)
             ankle_w = x_sole - Rfd @ self.sole_local
             hip_w = ppos + Rp @ self.hip_off[sw]
-            sol = leg_ik(self.geom, Rp.T @ (ankle_w - hip_w), Rp.T @ Rfd, sw, min_knee=0.05)
+            rel = ankle_w - hip_w
+            lim = 0.98 * self.geom.reach
+            if rel @ rel > lim**2 and abs(rel[2]) < lim:
+                # out of reach: keep the height (the foot must reach the floor) and shorten
+                # the horizontal distance, rather than stopping the foot in the air
+                rel[:2] *= math.sqrt(lim**2 - rel[2] ** 2) / math.hypot(rel[0], rel[1])
+            sol = leg_ik(self.geom, Rp.T @ rel, Rp.T @ Rfd, sw, min_knee=0.05)
             target[self.leg_idx[sw]] = sol.as_array()
             phi = min(max(self.traj.phase(t), 0.0), 1.0)
             # final foot positions as ankle points (the soles' centres lie ahead of them)
             ank_target = self.plan.target - (Rfd @ self.sole_local)[:2]
             mid = 0.5 * (d.xpos[self.foot_body[st]][:2] + ank_target) + self.com_rel0
             com_des = (1 - phi) * self.com_start[:2] + phi * mid
-            self._stance_leg(st, com_des + self.com_off0, d, Rf[st], target, self.reach_single, z_max=self.pelvis_z0)
+            # Reverse IK of the stance leg for an upright pelvis where it is now, moved by
+            # part of the CoM error toward the CoM path: the hip holds the pelvis upright,
+            # the ankle follows the body (it cannot hold a falling body anyway: its torque
+            # is limited by the foot's size) and is nudged toward the CoM target.
+            pel_xy = ppos[:2] + self.k_pelvis * (com_des - com[:2])
+            self._stance_leg(st, pel_xy, d, Rf[st], target, self.reach_single, z_max=self.pelvis_z0)
             gc, idx = self.leg_gc[sw]
             tau[idx] += gc.hinge_torques(d)
-            f = np.array([*(self.k_com * (mid - com[:2]) - self.k_vel * vel[:2]), 0.0])
+            tau[self.leg_idx[st][:3]] += self._hip_reaction(d, sw, st)
+            thigh = self.thigh_body[sw]
+            m_leg = self.ch.model.body_subtreemass[thigh]
+            v_body = (self.M * vel[:2] - m_leg * d.subtree_linvel[thigh][:2]) / (self.M - m_leg)
+            f = np.array([*(self.k_com * (mid - com[:2]) - self.k_vel * v_body), 0.0])
             t_leg, t_tr = self.chain[st].torques(d, f)
             t_w, _ = self.chain[st].torques(d, np.array([0.0, 0.0, self.weight]), trunk=False)
             tau[self.chain[st].leg_idx] += t_leg + t_w
@@ -339,6 +411,21 @@ class RecoveryController(Controller):
             self._gains_sent = sw
         else:
             cmd.kp = cmd.kd = None
+        # eq. 1's target velocity: finite difference of the targets between ticks (zero
+        # on a change of state, when the targets jump), so the swing leg tracks its moving
+        # target without the lag of a pure PD
+        if (
+            self._prev_target is not None
+            and state == self._prev_state
+            and self._prev_t is not None
+            and t > self._prev_t
+        ):
+            np.clip((target - self._prev_target) / (t - self._prev_t), -10.0, 10.0, out=self._target_vel)
+        else:
+            self._target_vel[:] = 0.0
+        self._prev_target = target.copy()
+        self._prev_state, self._prev_t = state, t
+        cmd.target_vel = self._target_vel
         cmd.state = state
         ex = self._extras
         ex["ttbos_s"] = bm.ttbos if math.isfinite(bm.ttbos) else (99.0 if bm.ttbos > 0 else -99.0)
@@ -357,6 +444,24 @@ class RecoveryController(Controller):
             else 0.0
         )
         return cmd
+
+    def _hip_reaction(self, d, sw: str, st: str) -> np.ndarray:
+        """Stance-hip torques (3,) that cancel the swing hip's reaction on the pelvis [N·m].
+
+        The swing hip's torques tau_k about its world axes a_k push back on the pelvis
+        with -sum tau_k a_k; the stance hip cancels it (as SIMBICON's stance-hip rule
+        does), so swinging a leg does not pitch or roll the pelvis. The swing torques
+        are those applied at the previous physics step.
+        """
+        jsw = self.hip_jnt[sw]
+        jst = self.hip_jnt[st]
+        torque_sw = d.actuator_force[self.leg_idx[sw][:3]]  # actuators follow DOFS order
+        moment = d.xaxis[jsw].T @ torque_sw  # (3,) swing hip torque on the thigh, world
+        A = d.xaxis[jst].T  # (3, 3) stance hip axes as columns
+        try:
+            return -np.linalg.solve(A, moment)
+        except np.linalg.LinAlgError:  # pragma: no cover - gimbal lock of the hip hinges
+            return np.zeros(3)
 
     # -- inverse kinematics of the stance leg(s) ---------------------------------------
     def _planted_ankle(self, d, side) -> np.ndarray:
@@ -377,11 +482,12 @@ class RecoveryController(Controller):
         if z_max is not None:
             z = min(z, z_max)
         hip = np.array([pel_xy[0] + off[0], pel_xy[1] + off[1], z])
-        # the grounded foot is held flat at its own heading
-        sol = leg_ik(self.geom, Rp.T @ (ankle - hip), Rp.T @ _rz(_yaw_of(R_foot)), side)
+        # the grounded foot is held flat, aligned with the pelvis heading (a foot left free
+        # to turn with its own heading slowly spins under the twist of the leg)
+        sol = leg_ik(self.geom, Rp.T @ (ankle - hip), np.eye(3), side)
         target[self.leg_idx[side]] = sol.as_array()
 
-    def _double_stance(self, d, sole, Rf, target) -> None:
+    def _double_stance(self, d, sole, Rf, target, t: float = 0.0) -> None:
         mid = 0.5 * (d.xpos[self.foot_body["r"]][:2] + d.xpos[self.foot_body["l"]][:2]) + self.com_rel0
         pel = mid + self.com_off0
         # one pelvis height for both legs: the lower of the two legs' reach

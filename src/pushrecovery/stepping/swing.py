@@ -14,6 +14,8 @@ contact.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from pushrecovery.stepping.foot_target import StepPlan, heading_frame
@@ -56,9 +58,15 @@ class SwingTrajectory:
     def __init__(self, plan: StepPlan, t0: float, height: float, H_s: float, yaw: float, detour: float = 0.0):
         self.plan = plan
         self.t0 = t0
+        self._peak_gain, self._height = H_s, height
         self.peak = H_s * (0.15 * plan.length + 0.03 * height)
         self.fwd, _ = heading_frame(yaw)
         self.detour = detour if plan.crossover else 0.0
+
+    def retarget(self, target: np.ndarray) -> None:
+        """Move the landing point (the path keeps its start and timing)."""
+        self.plan = dataclasses.replace(self.plan, target=np.asarray(target, float))
+        self.peak = self._peak_gain * (0.15 * self.plan.length + 0.03 * self._height)
 
     def phase(self, t: float) -> float:
         return (t - self.t0) / self.plan.duration
