@@ -392,7 +392,9 @@ def test_trajectory_csv(full_run):
     assert len(lines) - 1 == n_rows
     data = np.loadtxt(lines[1:], delimiter=",", ndmin=2)
     assert data.shape == (n_rows, len(header))
-    assert np.isfinite(data).all()
+    # step targets and the swing path are NaN (not applicable) while standing; all else is finite
+    na = [i for i, h in enumerate(header) if h.startswith(("step_target_", "swing_"))]
+    assert np.isfinite(np.delete(data, na, axis=1)).all()
     t = data[:, 0]
     np.testing.assert_allclose(t, np.arange(n_rows) * CONTROL_PERIOD, atol=1e-9)
     f = data[:, header.index("push_force_y_N")]

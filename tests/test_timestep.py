@@ -15,6 +15,7 @@ def _com(dt, angle, force):
         push=PushConfig(force=force, duration=0.4, angle=angle, profile="triangle"),
         sim=SimConfig(duration=4.0, control_period=0.005),
         physics=PhysicsConfig(timestep=dt),
+        controller="standing",  # the physics' convergence, without stepping decisions
     )
     return simulate(scen).recording.com
 

@@ -36,6 +36,8 @@ G = 9.81  #: gravitational acceleration [m/s^2]
 # Collision bitmasks. Floor: type 1, affinity 1. Bodies: type 2, affinity 1 (floor only).
 # Legs with leg contact on: right leg type 4, affinity 1|8; left leg type 8, affinity 1|4,
 # so a right-leg geom touches a left-leg geom but never one of its own side.
+#: Collision capsule radii of the thigh and shank, fractions of H (their boxes are drawn).
+LEG_CAPSULE_RADIUS = {"thigh": 0.030, "shank": 0.022}
 CONTACT_SOLREF = (0.005, 1.0)  #: contact (time constant [s], damping ratio [-])
 _FLOOR_BITS = (1, 1)
 _BODY_BITS = (2, 1)
@@ -340,6 +342,30 @@ def build_spec(
                 conaffinity=0,
                 material="skin",
                 group=1,
+            )
+        elif seg.name in LEG_CAPSULE_RADIUS:
+            # Thigh and shank: the box is drawn, a capsule collides. Box thighs 0.085 H
+            # wide on hips 0.105 H apart cannot pass each other in a crossover step; the
+            # capsule follows the limb's taper (the widest part of a real thigh is soft).
+            mb.add_geom(
+                name=f"{name}_box",
+                type=mujoco.mjtGeom.mjGEOM_BOX,
+                size=tuple(b["size"] / 2),
+                pos=b["geom_pos"] - b["origin"],
+                contype=0,
+                conaffinity=0,
+                material=mat,
+            )
+            r = LEG_CAPSULE_RADIUS[seg.name] * H
+            mb.add_geom(
+                name=f"{name}_geom",
+                type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+                size=(r, b["size"][2] / 2 - r, 0),
+                pos=b["geom_pos"] - b["origin"],
+                contype=bits[0],
+                conaffinity=bits[1],
+                group=3,
+                rgba=(0.5, 0.5, 0.5, 0.3),
             )
         else:
             mb.add_geom(

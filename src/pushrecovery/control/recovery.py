@@ -172,7 +172,7 @@ class RecoveryController(Controller):
         grounded, fz, sole, R = {}, {}, {}, {}
         swing = self.sm.swing if self.traj is not None else None
         for k, s in enumerate(SIDES):
-            g = sd[self.sensors.grf[k]]
+            g = sd[self.sensors.grf[k]] if self.sensors.has_ground else np.zeros(4)
             fz[s] = max(float(g[3]), 0.0)
             R[s] = d.xmat[self.foot_body[s]].reshape(3, 3)
             sole[s] = d.xpos[self.foot_body[s]] + R[s] @ self.sole_local
@@ -257,13 +257,24 @@ class RecoveryController(Controller):
         self.last_swing = side
         if not closing:
             self.closed = False
-        self.traj = SwingTrajectory(plan, t, self.H, self.p.H_s, self.yaw, detour=0.5 * self.foot_length)
+        self.traj = SwingTrajectory(plan, t, self.H, self.p.H_s, self.yaw, detour=self._detour(plan, sole[stance]))
         self.pelvis_start = d.xpos[self.pelvis].copy()
         self.com_start = com.copy()
         self.n_steps += 1
         self.stepped = True
         self.step_kinds.append("closing" if closing else ("crossover" if crossover else "side"))
         return True
+
+    def _detour(self, plan: StepPlan, stance_sole: np.ndarray) -> float:
+        """Bulge of the swing path [m]: non-zero when the foot crosses the stance foot's
+        line, forward or backward on the side where the swing foot already is."""
+        fwd, right = heading_frame(self.yaw)
+        r0 = float((plan.start - stance_sole[:2]) @ right)
+        r1 = float((plan.target - stance_sole[:2]) @ right)
+        if r0 * r1 > 0 and not plan.crossover:
+            return 0.0
+        f0 = float((plan.start - stance_sole[:2]) @ fwd)
+        return (1.0 if f0 >= -0.02 else -1.0) * 0.8 * self.foot_length
 
     # -- the tick ----------------------------------------------------------------------
     def control(self, d, t: float) -> Command:
@@ -285,8 +296,8 @@ class RecoveryController(Controller):
             phi = self.traj.phase(t)
             sw = self.plan.side
             step_done = (phi >= 0.6 and grounded[sw]) or phi >= 2.0
-        if t < self.settle:
-            bm = dataclasses.replace(bm, ttbos=math.inf)  # no stepping while settling
+        if t < self.settle or not self.sensors.has_ground:
+            bm = dataclasses.replace(bm, ttbos=math.inf)  # no stepping while settling, or in space
         prev = self.sm.state
         if prev == STANDING:
             side, cross = self._choose(vel, fz, sole) if bm.ttbos < p.T else ("r", False)

@@ -90,9 +90,10 @@ def plan_step(
     sign = 1.0 if side == "r" else -1.0  # the swing foot's own side
     f = max(-0.45 * height, min(0.6 * height, f))
     if crossover:
-        # lands on the far side of the stance foot, ahead of it so the legs pass in front
+        # lands on the far side of the stance foot, a foot length ahead of it, so the shanks
+        # pass in front of each other instead of colliding
         r = -sign * max(0.6 * hip_width, min(0.4 * height, -sign * r))
-        f = max(f, 0.6 * foot_length)
+        f = max(f, 1.1 * foot_length)
     else:
         r = sign * max(hip_width, min(0.4 * height, sign * r))
     target = stance_foot + f * fwd + r * right

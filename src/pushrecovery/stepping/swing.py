@@ -52,7 +52,8 @@ class SwingTrajectory:
         height: body height H [m].
         H_s: swing height gain.
         yaw: heading for the crossover detour [rad].
-        detour: forward bulge of a crossover path [m].
+        detour: bulge of a path that crosses the stance foot's line [m]: forward if > 0,
+            backward if < 0, straight if 0.
     """
 
     def __init__(self, plan: StepPlan, t0: float, height: float, H_s: float, yaw: float, detour: float = 0.0):
@@ -61,7 +62,7 @@ class SwingTrajectory:
         self._peak_gain, self._height = H_s, height
         self.peak = H_s * (0.15 * plan.length + 0.03 * height)
         self.fwd, _ = heading_frame(yaw)
-        self.detour = detour if plan.crossover else 0.0
+        self.detour = detour
 
     def retarget(self, target: np.ndarray) -> None:
         """Move the landing point (the path keeps its start and timing)."""
@@ -75,7 +76,20 @@ class SwingTrajectory:
         """(3,) desired sole centre at time t [m] (z: height above the floor)."""
         phi = self.phase(t)
         u = min(max(phi, 0.0), 1.0)
-        xy = (1 - u) * self.plan.start + u * self.plan.target + self.detour * np.sin(np.pi * u) * self.fwd
+        if self.detour != 0.0:
+            # the path crosses the stance foot's line: around it, forward (detour > 0) or
+            # behind (< 0) first, then across, so the swing shank passes the stance shank
+            ahead = self.detour * (
+                np.sin(0.5 * np.pi * u / 0.625) if u < 0.625 else np.cos(0.5 * np.pi * (u - 0.625) / 0.375)
+            )
+            fwd_part = min(1.0, u / 0.5)
+            lat_part = min(1.0, max(0.0, (u - 0.25) / 0.6))
+            d = self.plan.target - self.plan.start
+            along = float(d @ self.fwd)
+            across = d - along * self.fwd
+            xy = self.plan.start + fwd_part * along * self.fwd + lat_part * across + ahead * self.fwd
+        else:
+            xy = (1 - u) * self.plan.start + u * self.plan.target
         z = self.peak * catmull_rom(HEIGHT_KNOTS, u)
         if phi > 1.0:
             z -= 0.2 * (phi - 1.0) * self.plan.duration  # keep lowering until contact
