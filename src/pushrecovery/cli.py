@@ -7,7 +7,9 @@ one line (``pushrecovery: error: ...``) with exit status 2 and no traceback.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -84,11 +86,24 @@ def build_parser() -> argparse.ArgumentParser:
     _add_body_args(s)
     _add_push_args(s)
     _add_sim_args(s)
+    s.add_argument("--params", help="parameter TOML file ([params] table), over the config's [params]")
     s.add_argument("--out", required=True, help="output folder")
     s.add_argument("--no-video", dest="video", action="store_const", const=False, help="skip the MP4")
     s.add_argument("--no-plots", dest="plots", action="store_const", const=False, help="skip the PNG")
     s.add_argument("--fps", type=_number, help="video frame rate (default 30)")
     s.add_argument("--quiet", action="store_true", help="no progress bar, no summary on stdout")
+
+    w = sub.add_parser("sweep", help="balance map: simulate a grid of push forces x durations in parallel")
+    w.add_argument("--forces", required=True, help="peak forces [N]: start:stop:step (inclusive) or a,b,c")
+    w.add_argument("--durations", required=True, help="push durations [s]: start:stop:step or a,b,c")
+    w.add_argument("--angle", type=_number, default=90.0, help="push direction [deg] (default 90, from behind)")
+    w.add_argument("--profile", default="triangle", help="push profile (default triangle)")
+    w.add_argument("--height", type=_number, default=1.70, help="body height [m] (default 1.70)")
+    w.add_argument("--mass", type=_number, default=70.0, help="body mass [kg] (default 70)")
+    w.add_argument("--params", help="parameter TOML file (default: the package's parameter set)")
+    w.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="worker processes (default: all cores)")
+    w.add_argument("--out", required=True, help="output folder (sweep.csv, sweep.json, balance_map.png)")
+    w.add_argument("--quiet", action="store_true", help="no progress bar")
 
     m = sub.add_parser("model", help="export the generated MuJoCo model (MJCF)")
     _add_body_args(m)
@@ -119,6 +134,10 @@ def _cmd_simulate(args) -> int:
         "output": {"video": args.video, "plots": args.plots, "fps": args.fps},
     }
     scenario, output = load_scenario(args.config, overrides)
+    if args.params:
+        from pushrecovery.params import load_params
+
+        scenario = dataclasses.replace(scenario, params=load_params(args.params, scenario.params))
     out = Path(args.out)
     check_writable(out)
     result = simulate(scenario)
@@ -127,6 +146,40 @@ def _cmd_simulate(args) -> int:
         s = {k: v for k, v in result.summary.items() if k not in ("inputs", "steps")}
         print(json.dumps(s, indent=2))
         print(f"wrote {out}/")
+    return 0
+
+
+def _cmd_sweep(args) -> int:
+    from pushrecovery.analysis.sweep import SweepSpec, parse_range, plot_balance_map, run_sweep
+    from pushrecovery.body.model import BodyConfig
+    from pushrecovery.errors import check_choice
+    from pushrecovery.params import default_params, load_params
+    from pushrecovery.push.profile import PROFILES
+
+    check_choice("profile", args.profile, PROFILES[:3])
+    body = BodyConfig(height=args.height, mass=args.mass)
+    params = load_params(args.params) if args.params else default_params()
+    spec = SweepSpec(
+        tuple(parse_range(args.forces, "--forces")),
+        tuple(parse_range(args.durations, "--durations")),
+        angle=float(args.angle),
+        profile=args.profile,
+        body=body,
+        params=params,
+    )
+    out = Path(args.out)
+    import time
+
+    t0 = time.perf_counter()
+    csv_path = run_sweep(spec, out, workers=args.workers, progress=not args.quiet and sys.stderr.isatty())
+    wall = time.perf_counter() - t0
+    title = f"H = {args.height:.2f} m, m = {args.mass:.0f} kg, {args.angle:g} deg, {args.profile} push"
+    plot_balance_map(csv_path, out / "balance_map.png", title)
+    if not args.quiet:
+        print(
+            f"{len(spec.cells())} pushes, {wall:.1f} s with {args.workers} worker(s); wrote {csv_path} and "
+            f"{out / 'balance_map.png'}"
+        )
     return 0
 
 
@@ -161,6 +214,8 @@ def main(argv: list[str] | None = None) -> int:
             return _cmd_simulate(args)
         if args.command == "model":
             return _cmd_model(args)
+        if args.command == "sweep":
+            return _cmd_sweep(args)
     except PushRecoveryError as exc:
         print(f"pushrecovery: error: {exc}", file=sys.stderr)
         return 2

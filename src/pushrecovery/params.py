@@ -139,3 +139,29 @@ assert set(BOUNDS) == set(ModelParams.names())
 def default_params() -> ModelParams:
     """The package's default parameter set."""
     return ModelParams()
+
+
+def load_params(path, base: ModelParams | None = None) -> ModelParams:
+    """A parameter set from a TOML file: its ``[params]`` table, or its top-level keys.
+
+    Keys not given keep the values of ``base`` (default: :func:`default_params`); an
+    unknown key is an error naming it and the known ones.
+    """
+    from pushrecovery.io.config_file import dataclass_from_mapping, read_toml
+
+    data = read_toml(path)
+    table = data.get("params", data) if isinstance(data.get("params"), dict) else data
+    base = base or default_params()
+    merged = {**dataclasses.asdict(base), **table}
+    return dataclass_from_mapping(ModelParams, merged, f"the parameter file {path}")
+
+
+def write_params(params: ModelParams, path, header: str = "") -> None:
+    """Write ``params`` as a TOML ``[params]`` table (``header`` lines become comments)."""
+    lines = [f"# {h}" for h in header.splitlines()] + ["[params]"]
+    for n in ModelParams.names():
+        b = BOUNDS[n]
+        lines.append(f"{n} = {getattr(params, n)!r}  # [{b.unit}] {b.doc}")
+    from pathlib import Path
+
+    Path(path).write_text("\n".join(lines) + "\n")

@@ -23,43 +23,49 @@ import numpy as np
 
 def convex_hull(points: np.ndarray) -> np.ndarray:
     """(k, 2) counter-clockwise hull of (n, 2) points (Andrew's monotone chain)."""
-    pts = np.unique(np.asarray(points, float).reshape(-1, 2), axis=0)
+    pts = sorted(set(map(tuple, np.asarray(points, float).reshape(-1, 2).tolist())))
     if len(pts) <= 2:
-        return pts
+        return np.array(pts, float).reshape(-1, 2)
 
-    def cross(o, a, b):
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+    def chain(seq):
+        out: list = []
+        for p in seq:
+            while (
+                len(out) >= 2
+                and ((out[-1][0] - out[-2][0]) * (p[1] - out[-2][1]) - (out[-1][1] - out[-2][1]) * (p[0] - out[-2][0]))
+                <= 0
+            ):
+                out.pop()
+            out.append(p)
+        return out
 
-    lower: list = []
-    for p in pts:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
-            lower.pop()
-        lower.append(p)
-    upper: list = []
-    for p in pts[::-1]:
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
-            upper.pop()
-        upper.append(p)
-    return np.array(lower[:-1] + upper[:-1])
+    lower, upper = chain(pts), chain(reversed(pts))
+    return np.array(lower[:-1] + upper[:-1], float)
 
 
+def _edges(polygon) -> list[tuple[float, float, float, float]]:
+    pts = [(float(x), float(y)) for x, y in polygon]
+    return [(ax, ay, bx - ax, by - ay) for (ax, ay), (bx, by) in zip(pts, pts[1:] + pts[:1], strict=True)]
+
+
+# The polygons here have at most 8 vertices: plain floats are ~10x faster than numpy.
 def inside(polygon: np.ndarray, p: np.ndarray) -> bool:
     """Whether point p lies inside (or on) the convex CCW polygon."""
     if len(polygon) < 3:
         return False
-    e = np.roll(polygon, -1, axis=0) - polygon
-    w = p[None, :] - polygon
-    return bool(np.all(e[:, 0] * w[:, 1] - e[:, 1] * w[:, 0] >= -1e-12))
+    px, py = float(p[0]), float(p[1])
+    return all(ex * (py - ay) - ey * (px - ax) >= -1e-12 for ax, ay, ex, ey in _edges(polygon))
 
 
 def distance_to_boundary(polygon: np.ndarray, p: np.ndarray) -> float:
     """Unsigned distance [m] from p to the polygon's boundary (edges)."""
-    a = polygon
-    b = np.roll(polygon, -1, axis=0)
-    ab = b - a
-    t = np.clip(np.einsum("ij,ij->i", p[None] - a, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-18), 0, 1)
-    closest = a + t[:, None] * ab
-    return float(np.min(np.linalg.norm(closest - p[None], axis=1)))
+    px, py = float(p[0]), float(p[1])
+    best = math.inf
+    for ax, ay, ex, ey in _edges(polygon):
+        ll = ex * ex + ey * ey
+        t = 0.0 if ll < 1e-18 else min(1.0, max(0.0, ((px - ax) * ex + (py - ay) * ey) / ll))
+        best = min(best, math.hypot(ax + t * ex - px, ay + t * ey - py))
+    return best
 
 
 def ray_exit(polygon: np.ndarray, p: np.ndarray, direction: np.ndarray) -> float:
@@ -69,16 +75,20 @@ def ray_exit(polygon: np.ndarray, p: np.ndarray, direction: np.ndarray) -> float
     """
     if not inside(polygon, p):
         return math.nan
-    a = polygon
-    e = np.roll(polygon, -1, axis=0) - a  # edges (k, 2)
-    # p + s d = a + t e  ->  s d - t e = a - p ; solve the 2x2 per edge
-    den = direction[0] * (-e[:, 1]) - direction[1] * (-e[:, 0])
-    rhs = a - p[None]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s = (rhs[:, 0] * (-e[:, 1]) - rhs[:, 1] * (-e[:, 0])) / den
-        t = (direction[0] * rhs[:, 1] - direction[1] * rhs[:, 0]) / den
-    ok = (np.abs(den) > 1e-15) & (t >= -1e-12) & (t <= 1 + 1e-12) & (s >= -1e-12)
-    return float(np.max(s[ok])) if ok.any() else 0.0
+    px, py = float(p[0]), float(p[1])
+    dx, dy = float(direction[0]), float(direction[1])
+    best = None
+    for ax, ay, ex, ey in _edges(polygon):
+        # p + s d = a + t e: solve the 2x2 system by Cramer's rule
+        den = -dx * ey + dy * ex
+        if abs(den) < 1e-15:
+            continue
+        rx, ry = ax - px, ay - py
+        s_ = (-rx * ey + ry * ex) / den
+        t = (dx * ry - dy * rx) / den
+        if -1e-12 <= t <= 1 + 1e-12 and s_ >= -1e-12:
+            best = s_ if best is None else max(best, s_)
+    return best if best is not None else 0.0
 
 
 @dataclass(frozen=True)

@@ -156,7 +156,10 @@ class RecoveryController(Controller):
         self.pelvis_start = None
         self.com_start = None
         self.yaw = 0.0
-        self._gains_sent = None
+        self._gains_sent = "unset"  # the first tick always sends the stance gains
+        self._ds_key = None  # cache of the double-stance targets
+        self._ds_idx = np.concatenate([self.leg_idx["r"], self.leg_idx["l"]])
+        self._ds_target = None
         self._cmd = Command(np.zeros(N_DOF), None, np.zeros(N_DOF), STANDING)
         self._target_vel = np.zeros(N_DOF)
         self._prev_target = None
@@ -345,7 +348,7 @@ class RecoveryController(Controller):
             # in quiet standing; velocity compensation acts through both chains
             f_vel = np.array([-self.k_vel * vel[0], -self.k_vel * vel[1], 0.0])
             for s in SIDES:
-                if w[s] > 0:
+                if w[s] > 0 and self.k_vel > 0:
                     t_leg, t_tr = self.chain[s].torques(d, w[s] * f_vel)
                     tau[self.chain[s].leg_idx] += t_leg
                     tau[self.chain[s].trunk_idx] += t_tr
@@ -407,8 +410,9 @@ class RecoveryController(Controller):
             m_leg = self.ch.model.body_subtreemass[thigh]
             v_body = (self.M * vel[:2] - m_leg * d.subtree_linvel[thigh][:2]) / (self.M - m_leg)
             f = np.array([*(self.k_com * (mid - com[:2]) - self.k_vel * v_body), 0.0])
-            t_leg, t_tr = self.chain[st].torques(d, f)
-            t_w, _ = self.chain[st].torques(d, np.array([0.0, 0.0, self.weight]), trunk=False)
+            jac = self.chain[st].jacobian(d)
+            t_leg, t_tr = self.chain[st].torques(d, f, jac=jac)
+            t_w, _ = self.chain[st].torques(d, np.array([0.0, 0.0, self.weight]), trunk=False, jac=jac)
             tau[self.chain[st].leg_idx] += t_leg + t_w
             tau[self.chain[st].trunk_idx] += t_tr
         # gains of this state: swing set on the swing leg
@@ -499,6 +503,17 @@ class RecoveryController(Controller):
         target[self.leg_idx[side]] = sol.as_array()
 
     def _double_stance(self, d, sole, Rf, target, t: float = 0.0) -> None:
+        # The targets depend only on where the feet are planted: recompute them when a
+        # foot has moved (by 1 mm) or the leg targets were overwritten by a step.
+        key = np.concatenate([d.xpos[self.foot_body["r"]][:2], d.xpos[self.foot_body["l"]][:2]])
+        if self._ds_key is not None and np.abs(key - self._ds_key).max() < 1e-3:
+            target[self._ds_idx] = self._ds_target
+            return
+        self._double_stance_solve(d, sole, Rf, target)
+        self._ds_key = key
+        self._ds_target = target[self._ds_idx].copy()
+
+    def _double_stance_solve(self, d, sole, Rf, target) -> None:
         mid = 0.5 * (d.xpos[self.foot_body["r"]][:2] + d.xpos[self.foot_body["l"]][:2]) + self.com_rel0
         pel = mid + self.com_off0
         # one pelvis height for both legs: the lower of the two legs' reach

@@ -79,14 +79,26 @@ class FootRootedChain:
     def jacobian(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         """(3, 7) stance-leg and (3, 3) trunk columns of the foot-rooted CoM Jacobian."""
         a, w = self.leg_columns(data)
-        j_leg = -np.cross(a, w).T / self.M
+        j_leg = -cross_rows(a, w).T / self.M
         r = data.xanchor[self.trunk_jnt]
         at = data.xaxis[self.trunk_jnt]
         ct = data.subtree_com[self.trunk_child]
-        j_trunk = (self.trunk_msub[:, None] * np.cross(at, ct - r)).T / self.M
+        j_trunk = (self.trunk_msub[:, None] * cross_rows(at, ct - r)).T / self.M
         return j_leg, j_trunk
 
-    def torques(self, data: mujoco.MjData, force: np.ndarray, trunk: bool = True) -> tuple[np.ndarray, np.ndarray]:
-        """Torques (7,) on the stance leg and (3,) on the waist for a CoM force (3,) [N]."""
-        j_leg, j_trunk = self.jacobian(data)
+    def torques(self, data: mujoco.MjData, force: np.ndarray, trunk: bool = True, jac=None):
+        """Torques (7,) on the stance leg and (3,) on the waist for a CoM force (3,) [N].
+
+        ``jac``: the (leg, trunk) Jacobians of this tick, if already computed.
+        """
+        j_leg, j_trunk = jac if jac is not None else self.jacobian(data)
         return force @ j_leg, (force @ j_trunk if trunk else np.zeros(3))
+
+
+def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (n, 3) arrays (np.cross costs ~20x more on small arrays)."""
+    out = np.empty_like(b)
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out

@@ -62,8 +62,9 @@ def write_run(result, out: Path, output, progress: bool = False) -> Path:
 
             plot_run(result, tmp / "plot.png")
         if output.video:
-            from pushrecovery.viz.video import render_video
+            from pushrecovery.viz.video import balance_overlay, render_video
 
+            decorate = balance_overlay(result.character, result.recording) if result.recording.extras else None
             render_video(
                 result.character,
                 result.recording,
@@ -73,6 +74,7 @@ def write_run(result, out: Path, output, progress: bool = False) -> Path:
                 width=output.width,
                 height=output.height,
                 progress=progress,
+                decorate=decorate,
             )
         for name in os.listdir(tmp):
             os.replace(tmp / name, out / name)

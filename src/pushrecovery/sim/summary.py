@@ -55,6 +55,21 @@ def detect_steps(rec: Recording, min_air: float = 0.03, min_length: float = 0.03
     return sorted(out, key=lambda s: s.liftoff)
 
 
+_KINDS = {1.0: "side", 2.0: "crossover", 3.0: "closing"}
+
+
+def _step_kind(rec: Recording, liftoff: float) -> str:
+    """Kind of the step lifting off at ``liftoff`` as the controller recorded it
+    (side / crossover / closing), or "passive" for a foot lift no controller planned."""
+    kind = rec.extras.get("step_kind")
+    if kind is None:
+        return "passive"
+    k = int(np.searchsorted(rec.time, liftoff - 0.05))
+    window = kind[k : k + 20]
+    planned = window[window > 0]
+    return _KINDS.get(float(planned[0]), "passive") if planned.size else "passive"
+
+
 def time_to_rest(rec: Recording, t0: float, rest_speed: float) -> float | None:
     """Seconds from ``t0`` until the horizontal CoM speed stays below ``rest_speed``."""
     speed = np.hypot(rec.com_vel[:, 0], rec.com_vel[:, 1])
@@ -76,6 +91,7 @@ def summarize(rec: Recording, events, push, rest_speed: float) -> dict:
     speed = np.hypot(rec.com_vel[after, 0], rec.com_vel[after, 1])
     disp = rec.com[-1, :2] - rec.com[k0, :2]
     steps = detect_steps(rec)
+    kinds = [_step_kind(rec, s_.liftoff) for s_ in steps]
     if events.diverged_time is not None:
         outcome = "diverged"
     elif events.fall_time is not None:
@@ -102,9 +118,12 @@ def summarize(rec: Recording, events, push, rest_speed: float) -> dict:
                 "liftoff_s": s.liftoff,
                 "touchdown_s": s.touchdown,
                 "length_m": s.length,
+                "kind": k,
             }
-            for s in steps
+            for s, k in zip(steps, kinds, strict=True)
         ],
+        "step_kinds": kinds,
+        "crossover": any(k == "crossover" for k in kinds),
         "fall_time_s": events.fall_time,
         "fall_reason": events.fall_reason,
         "diverged_time_s": events.diverged_time,

@@ -20,7 +20,9 @@ def plot_run(result, path: Path) -> None:
     """Three stacked panels: horizontal CoM displacement, CoM velocity, push force."""
     rec, push = result.recording, result.push
     t = rec.time
-    fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True, constrained_layout=True)
+    ttb = rec.extras.get("ttbos_s")
+    n_panels = 4 if ttb is not None else 3
+    fig, axes = plt.subplots(n_panels, 1, figsize=(8, 2.6 * n_panels), sharex=True, constrained_layout=True)
     x0 = rec.com[0]
     ax = axes[0]
     ax.plot(t, rec.com[:, 0] - x0[0], label="x (right)")
@@ -37,7 +39,18 @@ def plot_run(result, path: Path) -> None:
     ax = axes[2]
     ax.plot(t, np.linalg.norm(rec.push_force, axis=1), color="tab:red", drawstyle="steps-post")
     ax.set_ylabel("push force [N]")
-    ax.set_xlabel("time [s]")
+    if ttb is not None:
+        ax = axes[3]
+        threshold = result.scenario.params.T
+        ax.plot(t, np.clip(ttb, -1.0, 3.0), color="tab:purple", label="TtBoS (clipped to [-1, 3] s)")
+        ax.axhline(threshold, color="k", ls="--", lw=1, label=f"threshold T = {threshold:g} s")
+        for st in result.summary.get("steps", []):
+            ax.axvspan(st["liftoff_s"], st["touchdown_s"], color="tab:blue", alpha=0.15, lw=0)
+            ax.text(st["liftoff_s"], 2.8, f"{st['foot'][0].upper()} {st.get('kind', '')}", fontsize=7, va="top")
+        ax.set_ylabel("time to BoS boundary [s]")
+        ax.set_ylim(-1.05, 3.05)
+        ax.legend(loc="lower right", fontsize=8)
+    axes[-1].set_xlabel("time [s]")
     for a in axes:
         _shade_push(a, push)
         a.grid(alpha=0.3)

@@ -95,6 +95,78 @@ def render_frames(
         renderer.close()
 
 
+def _line(scene, a, b, width: float, rgba) -> None:
+    if scene.ngeom >= scene.maxgeom:
+        return
+    g = scene.geoms[scene.ngeom]
+    mujoco.mjv_initGeom(
+        g, mujoco.mjtGeom.mjGEOM_CAPSULE, np.zeros(3), np.zeros(3), np.zeros(9), np.asarray(rgba, np.float32)
+    )
+    mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_CAPSULE, width, np.asarray(a, float), np.asarray(b, float))
+    scene.ngeom += 1
+
+
+def _dot(scene, p, radius: float, rgba) -> None:
+    if scene.ngeom >= scene.maxgeom:
+        return
+    g = scene.geoms[scene.ngeom]
+    mujoco.mjv_initGeom(
+        g,
+        mujoco.mjtGeom.mjGEOM_SPHERE,
+        np.array([radius, 0, 0]),
+        np.asarray(p, float),
+        np.eye(3).ravel(),
+        np.asarray(rgba, np.float32),
+    )
+    scene.ngeom += 1
+
+
+def balance_overlay(character, rec):
+    """A ``decorate`` callback drawing, from recorded state only: the base of support
+    (soles on the floor, green outline), the CoM (white) and XCoM (orange) projections,
+    the foot target (blue disc) and the planned swing path (blue dots)."""
+    from pushrecovery.balance.support import convex_hull
+
+    m = character.model
+    fg = [m.geom(f"foot_{s}_geom").id for s in ("r", "l")]
+    sx, sy, sz = m.geom_size[fg[0]]
+    corners = np.array([[x, y, -sz] for x in (-sx, sx) for y in (-sy, sy)])
+    ex = rec.extras
+    z = 0.003
+
+    def decorate(scene, d, k):
+        pts = [
+            d.geom_xpos[g][None, :2] + (corners @ d.geom_xmat[g].reshape(3, 3).T)[:, :2]
+            for f, g in enumerate(fg)
+            if rec.foot_contact[k, f]
+        ]
+        if pts:
+            hull = convex_hull(np.concatenate(pts))
+            for a, b in zip(hull, np.roll(hull, -1, axis=0), strict=True):
+                _line(scene, [a[0], a[1], z], [b[0], b[1], z], 0.006, (0.1, 0.8, 0.2, 1.0))
+        _dot(scene, [rec.com[k, 0], rec.com[k, 1], z], 0.02, (1.0, 1.0, 1.0, 1.0))
+        _dot(scene, [rec.xcom[k, 0], rec.xcom[k, 1], z], 0.02, (1.0, 0.55, 0.0, 1.0))
+        _line(
+            scene, [rec.com[k, 0], rec.com[k, 1], z], [rec.xcom[k, 0], rec.xcom[k, 1], z], 0.004, (1.0, 0.55, 0.0, 1.0)
+        )
+        tx = ex["step_target_x_m"][k] if "step_target_x_m" in ex else np.nan
+        if np.isfinite(tx):
+            _dot(scene, [tx, ex["step_target_y_m"][k], z], 0.03, (0.2, 0.4, 1.0, 0.8))
+            # the swing path from here on: the recorded desired swing positions
+            j = k
+            while j < rec.n and np.isfinite(ex["swing_x_m"][j]) and j < k + 200:
+                if (j - k) % 4 == 0:
+                    _dot(
+                        scene,
+                        [ex["swing_x_m"][j], ex["swing_y_m"][j], max(ex["swing_z_m"][j], 0.0) + z],
+                        0.008,
+                        (0.2, 0.4, 1.0, 0.9),
+                    )
+                j += 1
+
+    return decorate
+
+
 def render_video(
     character,
     rec,

@@ -1,0 +1,263 @@
+"""Balance map (paper Fig. 9): one simulation per (push force, push duration) cell.
+
+The grid runs in parallel worker processes; each worker compiles the character once and
+reuses the model for all its cells. Rows are appended to ``sweep.csv`` as they finish,
+so an interrupted sweep resumes where it stopped: cells already in the file are not
+recomputed. ``sweep.json`` records the sweep's definition; resuming with another
+definition is an error.
+
+(We measured the alternative, MuJoCo 4's ``mujoco.batch``: it steps the physics of all
+cells on a C thread pool, but this controller is Python code per simulation, run
+serially under the GIL, so processes scale better here; see BENCHMARKS.md.)
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import math
+import os
+from collections.abc import Iterable
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from pushrecovery.body.model import BodyConfig
+from pushrecovery.errors import PushRecoveryError, check_range
+from pushrecovery.params import ModelParams
+
+COLUMNS = (
+    "force_N",
+    "duration_s",
+    "angle_deg",
+    "impulse_Ns",
+    "outcome",
+    "n_steps",
+    "final_displacement_m",
+    "peak_com_speed_m_s",
+    "time_to_rest_s",
+    "first_step_onset_s",
+    "step_kinds",
+)
+
+
+def parse_range(text: str, name: str) -> list[float]:
+    """'start:stop:step' (inclusive of stop) or 'a,b,c' -> values."""
+    try:
+        if ":" in text:
+            a, b, c = (float(x) for x in text.split(":"))
+            if not all(math.isfinite(v) for v in (a, b, c)) or c <= 0 or b < a:
+                raise ValueError
+            n = int(math.floor((b - a) / c + 1e-9)) + 1
+            return [round(a + i * c, 10) for i in range(n)]
+        vals = [float(x) for x in text.split(",") if x.strip()]
+        if not vals or not all(math.isfinite(v) for v in vals):
+            raise ValueError
+        return vals
+    except ValueError:
+        raise PushRecoveryError(
+            f"{name} {text!r} is not a range: give start:stop:step with step > 0 and stop >= start, "
+            "or a comma-separated list of numbers"
+        ) from None
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """The grid and everything fixed across it."""
+
+    forces: tuple[float, ...]  # peak forces [N]
+    durations: tuple[float, ...]  # push durations [s]
+    angle: float = 90.0  # [deg]
+    profile: str = "triangle"
+    body: BodyConfig = field(default_factory=BodyConfig)
+    params: ModelParams = field(default_factory=ModelParams)
+    start: float = 1.0  # push onset [s]
+    settle_after: float = 3.0  # simulated time after the push ends [s]
+
+    def __post_init__(self) -> None:
+        for f in self.forces:
+            check_range("sweep force", f, 0.0, 5000.0, unit="N")
+        for d in self.durations:
+            check_range("sweep duration", d, 0.0, 60.0, unit="s", lo_open=True)
+        if not self.forces or not self.durations:
+            raise PushRecoveryError("a sweep needs at least one force and one duration")
+
+    def cells(self) -> list[tuple[float, float]]:
+        return [(f, d) for d in self.durations for f in self.forces]
+
+    def as_dict(self) -> dict:
+        return {
+            "forces": list(self.forces),
+            "durations": list(self.durations),
+            "angle": self.angle,
+            "profile": self.profile,
+            "body": dataclasses.asdict(self.body),
+            "params": dataclasses.asdict(self.params),
+            "start": self.start,
+            "settle_after": self.settle_after,
+        }
+
+
+_WORKER_CHARACTER = {}
+
+
+def _run_cell(spec: SweepSpec, force: float, duration: float) -> dict:
+    """Simulate one cell (in a worker; the character is built once per worker)."""
+    from pushrecovery.api import Scenario, simulate
+    from pushrecovery.body.character import make_character
+    from pushrecovery.push.push import PushConfig
+    from pushrecovery.sim.config import SimConfig
+
+    key = (spec.body,)
+    ch = _WORKER_CHARACTER.get(key)
+    if ch is None:
+        ch = _WORKER_CHARACTER[key] = make_character(spec.body)
+    sim = SimConfig(duration=max(5.0, spec.start + duration + spec.settle_after))
+    push = PushConfig(force=force, duration=duration, angle=spec.angle, profile=spec.profile, start=spec.start)
+    r = simulate(Scenario(body=spec.body, push=push, sim=sim, params=spec.params), character=ch)
+    s = r.summary
+    return {
+        "force_N": force,
+        "duration_s": duration,
+        "angle_deg": spec.angle,
+        "impulse_Ns": s["push_impulse_applied_Ns"],
+        "outcome": s["outcome"],
+        "n_steps": s["n_steps"],
+        "final_displacement_m": s["final_com_displacement_m"],
+        "peak_com_speed_m_s": s["peak_com_speed_m_s"],
+        "time_to_rest_s": "" if s["time_to_rest_s"] is None else s["time_to_rest_s"],
+        "first_step_onset_s": "" if s["first_step_onset_s"] is None else s["first_step_onset_s"],
+        "step_kinds": " ".join(s.get("step_kinds", [])),
+    }
+
+
+def _read_done(csv_path: Path) -> dict[tuple[float, float], dict]:
+    done = {}
+    if not csv_path.exists():
+        return done
+    with csv_path.open(newline="") as fh:
+        for row in csv.DictReader(fh):
+            try:
+                done[(float(row["force_N"]), float(row["duration_s"]))] = row
+            except (KeyError, ValueError):
+                raise PushRecoveryError(f"{csv_path}: malformed row {row!r}; remove the file to start over") from None
+    return done
+
+
+def run_sweep(spec: SweepSpec, out: Path, workers: int = 1, progress: bool = True) -> Path:
+    """Run (or resume) the sweep into folder ``out``; return the CSV path."""
+    if workers < 1:
+        raise PushRecoveryError(f"workers = {workers}: must be at least 1")
+    from pushrecovery.io.run_folder import check_writable
+
+    check_writable(out)
+    out.mkdir(parents=True, exist_ok=True)
+    meta_path, csv_path = out / "sweep.json", out / "sweep.csv"
+    meta = spec.as_dict()
+    if meta_path.exists():
+        old = json.loads(meta_path.read_text())
+        if old != json.loads(json.dumps(meta)):
+            raise PushRecoveryError(
+                f"{out} holds a different sweep ({meta_path}); use another --out folder to start a new one"
+            )
+    else:
+        meta_path.write_text(json.dumps(meta, indent=2) + "\n")
+    done = _read_done(csv_path)
+    todo = [c for c in spec.cells() if c not in done]
+    new_file = not csv_path.exists()
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(spec.cells()), initial=len(spec.cells()) - len(todo), desc="sweep", unit="push")
+    with csv_path.open("a", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=COLUMNS)
+        if new_file:
+            w.writeheader()
+        for row in _map(spec, todo, workers):
+            w.writerow(row)
+            fh.flush()
+            if bar is not None:
+                bar.update(1)
+    if bar is not None:
+        bar.close()
+    return csv_path
+
+
+def _map(spec: SweepSpec, cells: list[tuple[float, float]], workers: int) -> Iterable[dict]:
+    if workers == 1 or len(cells) <= 1:
+        for f, d in cells:
+            yield _run_cell(spec, f, d)
+        return
+    # fork keeps start-up cheap; each worker builds its character on its first cell
+    import multiprocessing as mp
+
+    ctx = mp.get_context("fork") if os.name == "posix" else mp.get_context()
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
+        futs = [ex.submit(_run_cell, spec, f, d) for f, d in cells]
+        from concurrent.futures import as_completed
+
+        for fut in as_completed(futs):
+            yield fut.result()
+
+
+def read_sweep(csv_path: Path) -> list[dict]:
+    """Rows of a sweep CSV as dicts (numbers parsed)."""
+    rows = []
+    for row in _read_done(csv_path).values():
+        rows.append({k: (float(v) if k not in ("outcome", "step_kinds") and v != "" else v) for k, v in row.items()})
+    return rows
+
+
+OUTCOME_COLORS = {"stood": "#4caf50", "stepped": "#ffb300", "fell": "#e53935", "diverged": "#212121"}
+
+
+def plot_balance_map(csv_path: Path, png: Path, title: str = "") -> None:
+    """Heatmap of outcomes over force x duration, cells labelled with the step count."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch
+
+    rows = read_sweep(csv_path)
+    forces = sorted({r["force_N"] for r in rows})
+    durs = sorted({r["duration_s"] for r in rows})
+    order = list(OUTCOME_COLORS)
+    grid = np.full((len(durs), len(forces)), np.nan)
+    steps = np.zeros_like(grid)
+    for r in rows:
+        i, j = durs.index(r["duration_s"]), forces.index(r["force_N"])
+        grid[i, j] = order.index(r["outcome"])
+        steps[i, j] = r["n_steps"]
+    fig, ax = plt.subplots(figsize=(1.0 + 0.55 * len(forces), 1.2 + 0.45 * len(durs)), constrained_layout=True)
+    ax.imshow(
+        grid,
+        origin="lower",
+        cmap=ListedColormap(list(OUTCOME_COLORS.values())),
+        vmin=-0.5,
+        vmax=len(order) - 0.5,
+        aspect="auto",
+    )
+    for i in range(len(durs)):
+        for j in range(len(forces)):
+            if not np.isnan(grid[i, j]) and order[int(grid[i, j])] == "stepped":
+                ax.text(j, i, f"{int(steps[i, j])}", ha="center", va="center", fontsize=7)
+    ax.set_xticks(range(len(forces)), [f"{f:g}" for f in forces], rotation=90, fontsize=8)
+    ax.set_yticks(range(len(durs)), [f"{d:g}" for d in durs], fontsize=8)
+    ax.set_xlabel("peak push force [N]")
+    ax.set_ylabel("push duration [s]")
+    ax.legend(
+        handles=[Patch(color=c, label=k) for k, c in OUTCOME_COLORS.items()],
+        loc="upper left",
+        bbox_to_anchor=(1.01, 1.0),
+        fontsize=8,
+        title="outcome (n steps)",
+    )
+    ax.set_title(title, fontsize=9)
+    fig.savefig(png, dpi=120)
+    plt.close(fig)
