@@ -101,10 +101,8 @@ def leg_ik(
         d, clamped = d_max, True
     elif d < d_min:
         d, clamped = d_min, True
-    if d < 1e-9:
-        a = np.array([0.0, 0.0, -d])
-    else:
-        a = a / np.linalg.norm(a) * d
+    n = float(np.linalg.norm(a))
+    a = np.array([0.0, 0.0, -d]) if n < 1e-9 else a / n * d  # no direction: straight down
     cos_k = (d * d - L1 * L1 - L2 * L2) / (2 * L1 * L2)
     knee = math.acos(max(-1.0, min(1.0, cos_k)))
     if knee < min_knee:

@@ -1,0 +1,90 @@
+"""Balance measures (eqs. 2-5) on hand-made cases with known answers."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from pushrecovery.balance.support import (
+    balance_measures,
+    convex_hull,
+    distance_to_boundary,
+    inside,
+    ray_exit,
+)
+
+SQUARE = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+
+
+def test_hull_of_two_rectangles_is_their_outline():
+    a = np.array([[0, 0], [0.1, 0], [0.1, 0.25], [0, 0.25]], float)  # right foot
+    b = a + [0.3, 0.2]  # left foot, ahead
+    hull = convex_hull(np.concatenate([a, b, [[0.2, 0.2]]]))  # an interior point too
+    assert len(hull) == 6
+    assert {tuple(p) for p in hull} == {(0, 0), (0.1, 0), (0.4, 0.2), (0.4, 0.45), (0.3, 0.45), (0, 0.25)}
+    # counter-clockwise: positive signed (shoelace) area
+    x, y = hull[:, 0], hull[:, 1]
+    assert 0.5 * np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y) > 0
+
+
+def test_inside_and_boundary_distance():
+    assert inside(SQUARE, np.array([0.5, 0.5]))
+    assert not inside(SQUARE, np.array([1.5, 0.5]))
+    assert distance_to_boundary(SQUARE, np.array([0.5, 0.2])) == pytest.approx(0.2)
+    assert distance_to_boundary(SQUARE, np.array([1.5, 2.0])) == pytest.approx(math.hypot(0.5, 1.0))
+
+
+@pytest.mark.parametrize(
+    "p,d,expected",
+    [
+        ((0.5, 0.5), (1, 0), 0.5),
+        ((0.2, 0.5), (-1, 0), 0.2),
+        ((0.5, 0.5), (1 / math.sqrt(2), 1 / math.sqrt(2)), math.sqrt(0.5)),
+        ((0.25, 0.5), (0, 1), 0.5),
+    ],
+)
+def test_ray_exit(p, d, expected):
+    assert ray_exit(SQUARE, np.array(p), np.array(d)) == pytest.approx(expected)
+
+
+def test_ray_from_outside_is_nan():
+    assert math.isnan(ray_exit(SQUARE, np.array([2.0, 0.5]), np.array([1.0, 0.0])))
+
+
+def test_measures_inside_moving():
+    # CoM at the centre, 0.5 m/s to +x, omega0 = 2: DtB 0.5 m, TtBoS 1 s, XCoM 0.25 m ahead
+    bm = balance_measures(SQUARE, np.array([0.5, 0.5, 1.0]), np.array([0.5, 0.0, 0.0]), omega0=2.0)
+    assert bm.inside
+    assert bm.dtb == pytest.approx(0.5)
+    assert bm.ttbos == pytest.approx(1.0)
+    np.testing.assert_allclose(bm.xcom, [0.75, 0.5])
+    assert bm.mos == pytest.approx(0.5 - 0.25)
+
+
+def test_measures_xcom_beyond_boundary_gives_negative_mos():
+    bm = balance_measures(SQUARE, np.array([0.8, 0.5]), np.array([1.0, 0.0]), omega0=2.0)
+    assert bm.dtb == pytest.approx(0.2)
+    assert bm.mos == pytest.approx(0.2 - 0.5)
+    assert bm.ttbos == pytest.approx(0.2)
+
+
+def test_measures_com_outside():
+    bm = balance_measures(SQUARE, np.array([1.3, 0.5]), np.array([0.2, 0.0]), omega0=3.0)
+    assert not bm.inside
+    assert bm.dtb == pytest.approx(-0.3)
+    assert bm.ttbos == pytest.approx(-1.5)
+    assert bm.ttbos < 0.5  # below any threshold: a step
+
+
+def test_measures_zero_velocity():
+    bm = balance_measures(SQUARE, np.array([0.5, 0.3]), np.zeros(3), omega0=3.0)
+    assert bm.ttbos == math.inf
+    assert bm.dtb == pytest.approx(0.3) and bm.mos == pytest.approx(0.3)
+    np.testing.assert_allclose(bm.xcom, [0.5, 0.3])
+
+
+def test_measures_without_support():
+    bm = balance_measures(np.zeros((0, 2)), np.array([0.5, 0.5]), np.array([0.1, 0.0]), omega0=3.0)
+    assert bm.ttbos == -math.inf and not bm.inside

@@ -1,0 +1,51 @@
+"""The parameter set: flat-vector round trip, bounds, TOML files."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from pushrecovery.errors import PushRecoveryError
+from pushrecovery.params import BOUNDS, ModelParams, bounds_of, default_params, load_params, write_params
+
+
+def test_every_parameter_has_bounds_and_a_default_inside_them():
+    p = default_params()
+    for name in ModelParams.names():
+        b = BOUNDS[name]
+        assert b.lo <= getattr(p, name) <= b.hi, name
+        assert b.unit and b.doc
+
+
+def test_vector_round_trip():
+    p = default_params()
+    names = ("T", "a1", "a_VEL", "kp_hip")
+    x = p.as_vector(names) * 1.1
+    q = p.from_vector(x, names)
+    np.testing.assert_allclose(q.as_vector(names), x)
+    assert q.a2 == p.a2  # others untouched
+    lo, hi = bounds_of(names)
+    assert (lo < hi).all()
+
+
+def test_out_of_bounds_value_is_refused():
+    with pytest.raises(PushRecoveryError, match=r"parameter T = 5.0 s is out of range"):
+        ModelParams(T=5.0)
+
+
+def test_toml_round_trip(tmp_path):
+    p = dataclasses.replace(default_params(), T=0.42, a_PUSH=1.1)
+    f = tmp_path / "p.toml"
+    write_params(p, f, header="test set")
+    assert load_params(f) == p
+
+
+def test_toml_partial_and_unknown_key(tmp_path):
+    f = tmp_path / "p.toml"
+    f.write_text("[params]\nT = 0.6\n")
+    assert load_params(f).T == 0.6 and load_params(f).a1 == default_params().a1
+    f.write_text("[params]\nthreshold = 0.6\n")
+    with pytest.raises(PushRecoveryError, match="unknown key 'threshold'"):
+        load_params(f)

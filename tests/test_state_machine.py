@@ -1,0 +1,48 @@
+"""Locomotion state machine (Fig. 4) on synthetic state sequences."""
+
+from __future__ import annotations
+
+from pushrecovery.control.base import FALLEN, STANDING, STEP_LEFT, STEP_RIGHT
+from pushrecovery.stepping.state_machine import LocomotionStateMachine
+
+
+def test_stays_standing_while_balanced():
+    sm = LocomotionStateMachine(0.5)
+    for ttb in (3.0, 1.2, 0.51, float("inf")):
+        tr = sm.update(ttb, step_done=False, fallen=False, preferred_side="r")
+        assert not tr.start and sm.state == STANDING
+
+
+def test_step_then_balanced_returns_to_standing():
+    sm = LocomotionStateMachine(0.5)
+    tr = sm.update(0.4, False, False, "l")
+    assert tr.start and tr.side == "l" and sm.state == STEP_LEFT
+    # mid-step: unbalanced but not done, stays stepping
+    assert not sm.update(0.1, False, False, "r").start and sm.state == STEP_LEFT
+    tr = sm.update(0.9, True, False, "r")
+    assert tr.stop and sm.state == STANDING
+
+
+def test_re_step_switches_leg():
+    sm = LocomotionStateMachine(0.5)
+    sm.update(0.2, False, False, "r")
+    assert sm.state == STEP_RIGHT
+    tr = sm.update(0.3, True, False, "r")  # landed, still unbalanced: the other leg steps
+    assert tr.start and tr.side == "l" and sm.state == STEP_LEFT
+    tr = sm.update(-0.1, True, False, "r")  # landed again, CoM outside: right again
+    assert tr.start and tr.side == "r" and sm.state == STEP_RIGHT
+    assert sm.update(2.0, True, False, "r").stop and sm.state == STANDING
+
+
+def test_fall_is_absorbing():
+    sm = LocomotionStateMachine(0.5)
+    sm.update(0.2, False, False, "r")
+    assert sm.update(0.2, False, True, "r").stop and sm.state == FALLEN
+    assert not sm.update(5.0, True, False, "r").start and sm.state == FALLEN
+
+
+def test_cancelled_micro_step_goes_back_to_standing():
+    sm = LocomotionStateMachine(0.5)
+    sm.update(0.2, False, False, "r")
+    sm.cancel()
+    assert sm.state == STANDING and sm.swing is None

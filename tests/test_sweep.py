@@ -1,0 +1,67 @@
+"""Balance-map sweep: parsing, parallel run, resume without recomputation, heatmap."""
+
+from __future__ import annotations
+
+import csv
+
+import pytest
+
+from pushrecovery.analysis.sweep import SweepSpec, parse_range, plot_balance_map, read_sweep, run_sweep
+from pushrecovery.cli import main
+from pushrecovery.errors import PushRecoveryError
+
+
+def test_parse_range():
+    assert parse_range("0:300:20", "f") == [float(x) for x in range(0, 301, 20)]
+    assert len(parse_range("0.2:2.0:0.2", "d")) == 10
+    assert parse_range("10,20.5", "f") == [10.0, 20.5]
+    for bad in ("1:0:1", "0:1:0", "a:b:c", "", "nan:1:1"):
+        with pytest.raises(PushRecoveryError):
+            parse_range(bad, "--forces")
+
+
+SPEC = SweepSpec(forces=(0.0, 60.0), durations=(0.2, 0.3), angle=90.0)
+
+
+def _rows(path):
+    with path.open(newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_sweep_runs_in_parallel_and_resumes(tmp_path):
+    out = tmp_path / "map"
+    run_sweep(SPEC, out, workers=2, progress=False)
+    full = {(r["force_N"], r["duration_s"]): r for r in _rows(out / "sweep.csv")}
+    assert len(full) == 4
+    assert all(r["outcome"] == "stood" for r in full.values())  # small pushes
+    # interrupt: keep the header and the first row, mark that row so a recomputation shows
+    lines = (out / "sweep.csv").read_text().splitlines()
+    first = lines[1].split(",")
+    first[7] = "999"  # peak_com_speed_m_s
+    (out / "sweep.csv").write_text("\n".join([lines[0], ",".join(first)]) + "\n")
+    run_sweep(SPEC, out, workers=1, progress=False)
+    rows = _rows(out / "sweep.csv")
+    assert len(rows) == 4
+    assert rows[0]["peak_com_speed_m_s"] == "999"  # not recomputed
+    for r in rows[1:]:  # recomputed: identical to the first run (deterministic)
+        assert r == full[(r["force_N"], r["duration_s"])]
+    plot_balance_map(out / "sweep.csv", out / "map.png")
+    assert (out / "map.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert len(read_sweep(out / "sweep.csv")) == 4
+
+
+def test_resume_with_another_sweep_is_refused(tmp_path):
+    out = tmp_path / "map"
+    run_sweep(SweepSpec(forces=(0.0,), durations=(0.2,)), out, workers=1, progress=False)
+    with pytest.raises(PushRecoveryError, match="holds a different sweep"):
+        run_sweep(SweepSpec(forces=(10.0,), durations=(0.2,)), out, workers=1, progress=False)
+
+
+def test_cli_sweep(tmp_path, capsys):
+    out = tmp_path / "cli"
+    rc = main(["sweep", "--forces", "0:40:40", "--durations", "0.2", "--workers", "2", "--out", str(out), "--quiet"])
+    assert rc == 0
+    assert (out / "balance_map.png").exists() and len(_rows(out / "sweep.csv")) == 2
+    rc = main(["sweep", "--forces", "40:0:10", "--durations", "0.2", "--out", str(tmp_path / "x")])
+    assert rc == 2
+    assert "is not a range" in capsys.readouterr().err
