@@ -50,7 +50,9 @@ class ModelParams:
     a_VEL: float = 40.0
     a_CoM: float = 40.0
     a_PUSH: float = 1.0
-    crossover_speed: float = 0.25
+    crossover_speed: float = 0.15
+    w_capture: float = 1.0
+    capture_margin: float = 0.05
     closing_distance: float = 0.6
     kp_waist: float = 700.0
     kd_waist: float = 80.0
@@ -129,6 +131,8 @@ BOUNDS: dict[str, Bound] = {
     "a_VEL": Bound(0.0, 400.0, "N·s/m", "velocity compensation F_VEL = -a_VEL (m/70 kg) v_CoM (eq. 11)"),
     "a_CoM": Bound(0.0, 600.0, "N/m", "CoM driving F_CoM = a_CoM (m/70 kg) (x_des - x_CoM) while stepping (eq. 12)"),
     "a_PUSH": Bound(0.2, 3.0, "-", "push gain: the simulated push is a_PUSH times the requested one (1 = physical)"),
+    "w_capture": Bound(0.0, 1.0, "-", "foot placement: 0 = eq. 6 alone, 1 = XCoM at touch-down + margin (ours)"),
+    "capture_margin": Bound(0.0, 0.3, "m", "distance beyond the predicted XCoM the foot lands (1.75 m body)"),
     "crossover_speed": Bound(0.0, 2.0, "m/s", "lateral CoM speed at trigger above which a crossover step is taken"),
     "closing_distance": Bound(0.05, 1.0, "-", "feet farther apart than this fraction of H get a closing step"),
     **_gain_bounds(),

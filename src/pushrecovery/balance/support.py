@@ -49,36 +49,37 @@ def _edges(polygon) -> list[tuple[float, float, float, float]]:
 
 
 # The polygons here have at most 8 vertices: plain floats are ~10x faster than numpy.
-def inside(polygon: np.ndarray, p: np.ndarray) -> bool:
+def inside(polygon: np.ndarray, p: np.ndarray, edges=None) -> bool:
     """Whether point p lies inside (or on) the convex CCW polygon."""
     if len(polygon) < 3:
         return False
     px, py = float(p[0]), float(p[1])
-    return all(ex * (py - ay) - ey * (px - ax) >= -1e-12 for ax, ay, ex, ey in _edges(polygon))
+    return all(ex * (py - ay) - ey * (px - ax) >= -1e-12 for ax, ay, ex, ey in edges or _edges(polygon))
 
 
-def distance_to_boundary(polygon: np.ndarray, p: np.ndarray) -> float:
+def distance_to_boundary(polygon: np.ndarray, p: np.ndarray, edges=None) -> float:
     """Unsigned distance [m] from p to the polygon's boundary (edges)."""
     px, py = float(p[0]), float(p[1])
     best = math.inf
-    for ax, ay, ex, ey in _edges(polygon):
+    for ax, ay, ex, ey in edges or _edges(polygon):
         ll = ex * ex + ey * ey
         t = 0.0 if ll < 1e-18 else min(1.0, max(0.0, ((px - ax) * ex + (py - ay) * ey) / ll))
         best = min(best, math.hypot(ax + t * ex - px, ay + t * ey - py))
     return best
 
 
-def ray_exit(polygon: np.ndarray, p: np.ndarray, direction: np.ndarray) -> float:
+def ray_exit(polygon: np.ndarray, p: np.ndarray, direction: np.ndarray, edges=None) -> float:
     """Distance s >= 0 along unit ``direction`` from p (inside) to where it leaves the polygon.
 
     Returns 0 if p is on the boundary heading out, NaN if p is outside.
     """
-    if not inside(polygon, p):
+    edges = edges or _edges(polygon)
+    if not inside(polygon, p, edges):
         return math.nan
     px, py = float(p[0]), float(p[1])
     dx, dy = float(direction[0]), float(direction[1])
     best = None
-    for ax, ay, ex, ey in _edges(polygon):
+    for ax, ay, ex, ey in edges:
         # p + s d = a + t e: solve the 2x2 system by Cramer's rule
         den = -dx * ey + dy * ex
         if abs(den) < 1e-15:
@@ -118,14 +119,15 @@ def balance_measures(polygon: np.ndarray, com: np.ndarray, vel: np.ndarray, omeg
     speed = float(np.hypot(*v))
     if len(polygon) < 3:  # no support at all (both feet in the air)
         return BalanceMeasures(-math.inf, -math.inf, -math.inf, x, False)
-    is_in = inside(polygon, c)
+    e = _edges(polygon)
+    is_in = inside(polygon, c, e)
     if speed < 1e-9:
-        d = distance_to_boundary(polygon, c) * (1.0 if is_in else -1.0)
+        d = distance_to_boundary(polygon, c, e) * (1.0 if is_in else -1.0)
         return BalanceMeasures(d, math.inf if is_in else -math.inf, d, x, is_in)
     u = v / speed
     if is_in:
-        dtb = ray_exit(polygon, c, u)
+        dtb = ray_exit(polygon, c, u, e)
     else:
-        dtb = -distance_to_boundary(polygon, c)
+        dtb = -distance_to_boundary(polygon, c, e)
     mos = dtb - speed / omega0
     return BalanceMeasures(dtb, dtb / speed, mos, x, is_in)

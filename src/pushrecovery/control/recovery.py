@@ -103,6 +103,7 @@ class RecoveryController(Controller):
         self.thigh_body = {s: m.body(f"thigh_{s}").id for s in SIDES}
         self.hip_jnt = {s: np.array([m.joint(f"hip_{s}_{a}").id for a in ("flex", "abd", "rot")]) for s in SIDES}
         sx, sy, sz = m.geom_size[self.foot_geom["r"]]
+        self.foot_half = (float(sx), float(sy))
         self.corners_local = np.array([[x, y, -sz] for x in (-sx, sx) for y in (-sy, sy)])  # (4, 3)
         self.pelvis = m.body(names.ROOT_BODY).id
         self.omega0 = omega0(character.leg_length)
@@ -150,6 +151,8 @@ class RecoveryController(Controller):
         self.traj: SwingTrajectory | None = None
         self.stepped = False
         self.last_swing: str | None = None
+        self.planted_yaw = {s: 0.0 for s in SIDES}
+        self.planted_xy: dict[str, np.ndarray] = {}
         self.closed = False  # one closing step per recovery
         self.n_steps = 0
         self.step_kinds: list[str] = []
@@ -158,6 +161,8 @@ class RecoveryController(Controller):
         self.yaw = 0.0
         self._gains_sent = "unset"  # the first tick always sends the stance gains
         self._ds_key = None  # cache of the double-stance targets
+        self._bos_key = None  # cache of the support polygon
+        self._bos = np.zeros((0, 2))
         self._ds_idx = np.concatenate([self.leg_idx["r"], self.leg_idx["l"]])
         self._ds_target = None
         self._cmd = Command(np.zeros(N_DOF), None, np.zeros(N_DOF), STANDING)
@@ -175,22 +180,37 @@ class RecoveryController(Controller):
         grounded, fz, sole, R = {}, {}, {}, {}
         swing = self.sm.swing if self.traj is not None else None
         for k, s in enumerate(SIDES):
-            g = sd[self.sensors.grf[k]] if self.sensors.has_ground else np.zeros(4)
-            fz[s] = max(float(g[3]), 0.0)
+            if self.sensors.has_ground:
+                a = self.sensors.grf[k].start
+                found, f_z = sd[a], sd[a + 3]
+            else:
+                found = f_z = 0.0
+            fz[s] = max(float(f_z), 0.0)
             R[s] = d.xmat[self.foot_body[s]].reshape(3, 3)
-            sole[s] = d.xpos[self.foot_body[s]] + R[s] @ self.sole_local
-            if s == swing:
-                grounded[s] = g[0] > 0.5
+            sole[s] = sd[self.sensors.sole_pos[k]]
+            if s == swing or found > 0.5:
+                grounded[s] = found > 0.5
             else:
                 # a stance foot counts as support while a sole corner is within 5 mm of the
                 # floor: contacts flicker on a rocking foot, the support does not
-                low = d.geom_xpos[self.foot_geom[s]][2] + float(
-                    np.min(self.corners_local @ d.geom_xmat[self.foot_geom[s]].reshape(3, 3)[2])
-                )
-                grounded[s] = g[0] > 0.5 or low < 0.005
+                g = self.foot_geom[s]
+                low = d.geom_xpos[g][2] + float(np.min(self.corners_local @ d.geom_xmat[g][6:9]))
+                grounded[s] = low < 0.005
         return grounded, fz, sole, R
 
     def _support(self, d, grounded) -> np.ndarray:
+        """Convex hull of the grounded soles' corners (cached while the feet are still)."""
+        key = np.concatenate(
+            [
+                [grounded["r"], grounded["l"]],
+                d.geom_xpos[self.foot_geom["r"]][:2],
+                d.geom_xpos[self.foot_geom["l"]][:2],
+                d.geom_xmat[self.foot_geom["r"]][:2],
+                d.geom_xmat[self.foot_geom["l"]][:2],
+            ]
+        )
+        if self._bos_key is not None and np.abs(key - self._bos_key).max() < 2e-4:
+            return self._bos
         pts = []
         for s in SIDES:
             if grounded[s]:
@@ -198,9 +218,9 @@ class RecoveryController(Controller):
                 c = d.geom_xpos[g]
                 Rg = d.geom_xmat[g].reshape(3, 3)
                 pts.append(c[None, :2] + (self.corners_local @ Rg.T)[:, :2])
-        if not pts:
-            return np.zeros((0, 2))
-        return convex_hull(np.concatenate(pts))
+        self._bos = convex_hull(np.concatenate(pts)) if pts else np.zeros((0, 2))
+        self._bos_key = key
+        return self._bos
 
     # -- decisions ---------------------------------------------------------------------
     def _choose(self, vel, fz, sole) -> tuple[str, bool]:
@@ -253,6 +273,9 @@ class RecoveryController(Controller):
                 self.hip_width,
                 self.foot_length,
                 crossover,
+                capture=self._capture(
+                    com, vel, sole[stance], step_time(self.p.a2, self.p.b2, float(np.hypot(*vel[:2])))
+                ),
             )
             if plan.duration < self.p.T_f:
                 return False  # micro-step filter
@@ -267,6 +290,21 @@ class RecoveryController(Controller):
         self.stepped = True
         self.step_kinds.append("closing" if closing else ("crossover" if crossover else "side"))
         return True
+
+    def _capture(self, com, v_body, stance_sole, t_remaining: float):
+        """(XCoM predicted at touch-down, margin, weight) for :func:`plan_step`.
+
+        Linear inverted pendulum on the stance foot p: xi(t) = p + (xi_0 - p) e^(omega0 t).
+        """
+        xi0 = com[:2] + v_body[:2] / self.omega0
+        # the pivot (CoP) is the point of the stance sole nearest the XCoM: the foot can put
+        # its centre of pressure anywhere on the sole
+        fwd, right = heading_frame(self.yaw)
+        rel = xi0 - stance_sole[:2]
+        hx, hy = self.foot_half
+        p0 = stance_sole[:2] + min(max(float(rel @ right), -hx), hx) * right + min(max(float(rel @ fwd), -hy), hy) * fwd
+        xi = p0 + (xi0 - p0) * math.exp(self.omega0 * max(t_remaining, 0.0))
+        return xi, self.p.capture_margin * self.H / 1.75, self.p.w_capture
 
     def _detour(self, plan: StepPlan, stance_sole: np.ndarray) -> float:
         """Bulge of the swing path [m]: non-zero when the foot crosses the stance foot's
@@ -290,7 +328,8 @@ class RecoveryController(Controller):
             ankles = 0.5 * (d.xpos[self.foot_body["r"]][:2] + d.xpos[self.foot_body["l"]][:2])
             self.com_off0 = d.xpos[self.pelvis][:2] - com[:2]  # pelvis relative to CoM
             self.com_rel0 = com[:2] - ankles  # CoM relative to the ankles' midpoint
-            self.yaw = 0.5 * (_yaw_of(Rf["r"]) + _yaw_of(Rf["l"]))
+            self.planted_yaw = {s: _yaw_of(Rf[s]) for s in SIDES}
+            self.yaw = 0.5 * (self.planted_yaw["r"] + self.planted_yaw["l"])
         poly = self._support(d, grounded)
         bm = balance_measures(poly, com, vel, self.omega0)
         fallen = com[2] < 0.75 * self.ch.com_height
@@ -316,6 +355,13 @@ class RecoveryController(Controller):
         elif tr.stop:
             self.traj = None
             self.plan = None
+        if (tr.start or tr.stop) and prev not in (STANDING, FALLEN):
+            # the swing foot has landed: it is planted at its heading, and the body takes
+            # the feet's mean heading
+            landed = self.last_swing
+            self.planted_yaw[landed] = _yaw_of(Rf[landed])
+            self.planted_xy[landed] = d.xpos[self.foot_body[landed]][:2].copy()
+            self.yaw = 0.5 * (self.planted_yaw["r"] + self.planted_yaw["l"])
         if (
             self.sm.state == STANDING
             and self.stepped
@@ -347,8 +393,9 @@ class RecoveryController(Controller):
             # double support: the straight legs carry the weight on their knee stops, as
             # in quiet standing; velocity compensation acts through both chains
             f_vel = np.array([-self.k_vel * vel[0], -self.k_vel * vel[1], 0.0])
+            active = self.k_vel * math.hypot(vel[0], vel[1]) > 1.0  # below 1 N: not worth a Jacobian
             for s in SIDES:
-                if w[s] > 0 and self.k_vel > 0:
+                if w[s] > 0 and active:
                     t_leg, t_tr = self.chain[s].torques(d, w[s] * f_vel)
                     tau[self.chain[s].leg_idx] += t_leg
                     tau[self.chain[s].trunk_idx] += t_tr
@@ -376,6 +423,7 @@ class RecoveryController(Controller):
                     self.hip_width,
                     self.foot_length,
                     self.plan.crossover,
+                    capture=self._capture(com, v_body, sole[st], self.plan.duration * (1.0 - self.traj.phase(t))),
                 )
                 self.traj.retarget(new.target)
                 self.plan = self.traj.plan
@@ -480,8 +528,16 @@ class RecoveryController(Controller):
 
     # -- inverse kinematics of the stance leg(s) ---------------------------------------
     def _planted_ankle(self, d, side) -> np.ndarray:
-        """Ankle position of a stance foot put flat on the floor where it is (3,) [m]."""
+        """Ankle position of a stance foot, flat on the floor where it was planted (3,) [m].
+
+        Holding the planted point (not the current one) makes the leg pull a dragged foot
+        back; a foot that has slid more than 3 cm anyway is re-planted where it is.
+        """
         a = d.xpos[self.foot_body[side]].copy()
+        p = self.planted_xy.get(side)
+        if p is None or np.hypot(*(a[:2] - p)) > 0.03:
+            self.planted_xy[side] = p = a[:2].copy()
+        a[:2] = p
         a[2] = -self.sole_local[2]
         return a
 
@@ -497,9 +553,9 @@ class RecoveryController(Controller):
         if z_max is not None:
             z = min(z, z_max)
         hip = np.array([pel_xy[0] + off[0], pel_xy[1] + off[1], z])
-        # the grounded foot is held flat, aligned with the pelvis heading (a foot left free
-        # to turn with its own heading slowly spins under the twist of the leg)
-        sol = leg_ik(self.geom, Rp.T @ (ankle - hip), np.eye(3), side)
+        # the grounded foot is held flat at the heading it was planted with (a target that
+        # follows the foot's current heading lets it spin slowly under the leg's twist)
+        sol = leg_ik(self.geom, Rp.T @ (ankle - hip), Rp.T @ _rz(self.planted_yaw[side]), side)
         target[self.leg_idx[side]] = sol.as_array()
 
     def _double_stance(self, d, sole, Rf, target, t: float = 0.0) -> None:

@@ -68,6 +68,7 @@ def plan_step(
     hip_width: float,
     foot_length: float,
     crossover: bool,
+    capture: tuple[np.ndarray, float, float] | None = None,
 ) -> StepPlan:
     """Plan a step (eqs. 6-7) with reach limits and clearance from the stance foot.
 
@@ -81,9 +82,18 @@ def plan_step(
         hip_width: lateral distance between the hip joints [m].
         foot_length: sole length [m].
         crossover: the swing leg crosses the stance leg.
+        capture: optional (XCoM at touch-down (2,) [m], margin [m], weight w in [0, 1]):
+            the target becomes (1 - w) eq. 6 + w (XCoM_td + margin v/|v|).
     """
     v = np.asarray(com_vel, float)[:2]
     target = np.asarray(swing_foot, float) + a1 * height * v
+    if capture is not None:
+        # blend toward the capture target: the XCoM predicted at touch-down plus a margin
+        # along the motion (Hof's constant offset beyond the XCoM)
+        xcom_td, margin, w = capture
+        speed = float(np.hypot(*v))
+        u = v / speed if speed > 1e-9 else np.zeros(2)
+        target = (1.0 - w) * target + w * (np.asarray(xcom_td, float) + margin * u)
     fwd, right = heading_frame(yaw)
     rel = target - stance_foot
     f, r = float(rel @ fwd), float(rel @ right)
