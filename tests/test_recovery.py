@@ -1,0 +1,117 @@
+"""Behaviour of the balance-recovery controller on pushes from the human trials' range.
+
+Only behaviours that hold robustly are asserted here. Full recovery (stepping and coming
+to rest) of the high-intensity pushes is not yet robust in every direction: it is
+measured and reported by the sweep (see the issue notes), not asserted.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from pushrecovery import BodyConfig, PushConfig, Scenario, SimConfig, simulate
+from pushrecovery.api import make_controller
+from pushrecovery.body.character import make_character
+from pushrecovery.body.names import leg_bodies
+from pushrecovery.push.push import resolve_push
+from pushrecovery.sim.simulation import Simulation
+
+LOW = dict(force=58.0, duration=0.58)  # median low-intensity push of the trials
+HIGH = dict(force=100.0, duration=0.75)  # median high-intensity push
+
+
+def _run(angle, push, character=None, **kw):
+    return simulate(Scenario(push=PushConfig(angle=angle, **push), sim=SimConfig(duration=5.0), **kw),
+                    character=character)
+
+
+@pytest.mark.parametrize("force", [40.0, 58.0, 70.0])
+def test_low_pushes_from_behind_are_absorbed_without_a_step(character, force):
+    r = _run(90.0, dict(force=force, duration=0.58), character)
+    assert r.summary["outcome"] == "stood"
+    assert r.summary["n_steps"] == 0
+    assert r.summary["time_to_rest_s"] is not None
+    assert np.nanmin(r.recording.extras["ttbos_s"]) > 0.5  # never below the threshold
+
+
+@pytest.mark.parametrize("angle", [90.0, 0.0, 180.0])
+def test_high_pushes_trigger_a_step(character, angle):
+    r = _run(angle, HIGH, character)
+    assert r.summary["n_steps"] >= 1
+    ttb = r.recording.extras["ttbos_s"]
+    onset = r.summary["first_step_onset_s"]
+    k = int(np.searchsorted(r.recording.time, r.push.start + onset))
+    assert np.min(ttb[: k + 1]) < 0.5  # the step came after TtBoS crossed the threshold
+    assert r.summary["outcome"] != "diverged"
+
+
+def test_lateral_high_push_starts_with_a_crossover(character):
+    r = _run(0.0, HIGH, character)
+    assert r.summary["step_kinds"][0] == "crossover"
+
+
+def test_push_far_beyond_the_human_range_is_a_detected_fall(character):
+    r = _run(90.0, dict(force=300.0, duration=1.0), character)
+    assert r.summary["outcome"] == "fell"
+    assert r.summary["fall_reason"]
+    assert r.summary["diverged_time_s"] is None
+    # the run stops one second after the fall
+    assert r.summary["simulated_time_s"] == pytest.approx(r.summary["fall_time_s"] + 1.0, abs=0.01)
+
+
+class _LegContactWatch:
+    """Wraps a controller; records the deepest contact between the two legs."""
+
+    def __init__(self, inner, model):
+        self.inner = inner
+        self.right = {model.body(b).id for b in leg_bodies("r")}
+        self.left = {model.body(b).id for b in leg_bodies("l")}
+        self.model = model
+        self.deepest = 0.0
+        self.n_contacts = 0
+
+    def reset(self, data):
+        self.inner.reset(data)
+
+    def extras(self):
+        return self.inner.extras()
+
+    def control(self, d, t):
+        m = self.model
+        for i in range(d.ncon):
+            c = d.contact[i]
+            b1, b2 = m.geom_bodyid[c.geom1], m.geom_bodyid[c.geom2]
+            if (b1 in self.right and b2 in self.left) or (b1 in self.left and b2 in self.right):
+                self.n_contacts += 1
+                self.deepest = max(self.deepest, -float(c.dist))
+        return self.inner.control(d, t)
+
+
+@pytest.mark.parametrize("angle", [0.0, 45.0, 180.0])
+def test_legs_never_interpenetrate_on_side_pushes(angle):
+    ch = make_character(BodyConfig())
+    scen = Scenario(push=PushConfig(angle=angle, **HIGH), sim=SimConfig(duration=4.0))
+    watch = _LegContactWatch(make_controller(scen, ch), ch.model)
+    Simulation(ch, watch, resolve_push(scen.push, ch), scen.sim).run()
+    assert watch.deepest < 0.01, f"legs overlapped by {watch.deepest * 1e3:.1f} mm"
+
+
+def test_leg_contact_is_on_by_default():
+    m = make_character(BodyConfig()).model
+    thigh_r, thigh_l = m.geom("thigh_r_geom").id, m.geom("thigh_l_geom").id
+    assert m.geom_contype[thigh_r] & m.geom_conaffinity[thigh_l] or m.geom_contype[thigh_l] & m.geom_conaffinity[
+        thigh_r]
+    assert m.geom_type[thigh_r] == mujoco.mjtGeom.mjGEOM_CAPSULE
+
+
+def test_stickiness_is_the_foot_friction():
+    from pushrecovery.control.recovery import stickiness_friction
+    from pushrecovery.params import ModelParams
+
+    ch = make_character(BodyConfig(friction=0.8))
+    make_controller(Scenario(params=ModelParams(S=0.25)), ch)
+    assert ch.model.geom_friction[ch.foot_geoms[0], 0] == pytest.approx(stickiness_friction(0.25, 0.8))
+    assert stickiness_friction(0.5, 0.8) == pytest.approx(0.8)
+    assert stickiness_friction(1.0, 0.8) == pytest.approx(0.05)
