@@ -20,7 +20,7 @@ sysdeps:
 	@bash tools/install-sysdeps.sh
 
 demo: $(STAMP) sysdeps
-	$(BIN)/pushrecovery simulate --height 1.70 --mass 70 --force 120 --duration 0.4 \
+	$(BIN)/pushrecovery simulate --height 1.70 --mass 70 --force 150 --duration 0.75 \
 		--angle 90 --profile triangle --out runs/demo
 
 test: $(STAMP) sysdeps

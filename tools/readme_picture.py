@@ -12,7 +12,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 
-def main(run_dir: str, out: str, times=(0.9, 1.25, 1.6)) -> None:
+def main(run_dir: str, out: str, times=(1.2, 1.5, 1.8, 2.2)) -> None:
     reader = imageio_ffmpeg.read_frames(f"{run_dir}/video.mp4")
     meta = next(reader)
     w, h = meta["size"]
