@@ -10,8 +10,6 @@ C1 · m · g · h (young men), the joints' torque limits in the model.
 
 from __future__ import annotations
 
-import numpy as np
-
 from pushrecovery import BodyConfig, PushConfig, Scenario, SimConfig, simulate
 from pushrecovery.body.joints import DOF_NAMES, DOFS
 
