@@ -126,7 +126,7 @@ def make_controller(scenario: Scenario, character: Character):
     if scenario.controller == "standing":
         return StandingController(character)
     if scenario.controller == "recovery":
-        return RecoveryController(character, scenario.params, scenario.sim.settle)
+        return RecoveryController(character, scenario.params, scenario.sim.settle, scenario.sim.control_period)
     raise PushRecoveryError(f"unknown controller {scenario.controller!r}")  # pragma: no cover
 
 

@@ -80,7 +80,7 @@ class RecoveryController(Controller):
         params: the model parameters.
     """
 
-    def __init__(self, character: Character, params: ModelParams, settle: float = 0.5):
+    def __init__(self, character: Character, params: ModelParams, settle: float = 0.5, control_period: float = 0.005):
         self.ch = character
         self.settle = settle
         self.p = params
@@ -113,6 +113,8 @@ class RecoveryController(Controller):
         self.reach_double = self.geom.reach
         self.reach_single = 0.998 * self.geom.reach
         self.k_pelvis = 0.5  # fraction of the CoM error the stance IK moves the pelvis by
+        self.tau_ds = 0.3  # time constant of the double-stance pelvis target [s]
+        self.ctrl_dt = control_period  # [s]
         self.com_off0 = None
         # gains: stance and swing sets, (25,) each
         skp, skd = gain_scale(M, H)
@@ -161,6 +163,7 @@ class RecoveryController(Controller):
         self.yaw = 0.0
         self._gains_sent = "unset"  # the first tick always sends the stance gains
         self._ds_key = None  # cache of the double-stance targets
+        self._ds_pel = None  # the double-stance pelvis target, sliding to the feet's midpoint
         self._bos_key = None  # cache of the support polygon
         self._bos = np.zeros((0, 2))
         self._ds_idx = np.concatenate([self.leg_idx["r"], self.leg_idx["l"]])
@@ -280,6 +283,7 @@ class RecoveryController(Controller):
             if plan.duration < self.p.T_f:
                 return False  # micro-step filter
         self.plan = plan
+        self._ds_pel = None
         self.last_swing = side
         if not closing:
             self.closed = False
@@ -559,19 +563,30 @@ class RecoveryController(Controller):
         target[self.leg_idx[side]] = sol.as_array()
 
     def _double_stance(self, d, sole, Rf, target, t: float = 0.0) -> None:
-        # The targets depend only on where the feet are planted: recompute them when a
-        # foot has moved (by 1 mm) or the leg targets were overwritten by a step.
+        # The pelvis target slides toward the feet's midpoint (time constant tau_ds) rather
+        # than jumping there at touch-down: a jump of 20 cm saturated the ankles, tipped
+        # the feet and re-triggered steps. Once it has arrived, the targets depend only on
+        # where the feet are planted and are recomputed only when a foot moves (1 mm).
+        mid = 0.5 * (d.xpos[self.foot_body["r"]][:2] + d.xpos[self.foot_body["l"]][:2]) + self.com_rel0
+        goal = mid + self.com_off0
+        if self._ds_pel is None:
+            self._ds_pel = d.xpos[self.pelvis][:2].copy()
+        gap = goal - self._ds_pel
+        if float(np.abs(gap).max()) > 1e-3:
+            self._ds_pel = self._ds_pel + gap * min(1.0, self.ctrl_dt / self.tau_ds)
+            self._ds_key = None
+            self._double_stance_solve(d, self._ds_pel, Rf, target)
+            return
+        self._ds_pel = goal
         key = np.concatenate([d.xpos[self.foot_body["r"]][:2], d.xpos[self.foot_body["l"]][:2]])
         if self._ds_key is not None and np.abs(key - self._ds_key).max() < 1e-3:
             target[self._ds_idx] = self._ds_target
             return
-        self._double_stance_solve(d, sole, Rf, target)
+        self._double_stance_solve(d, goal, Rf, target)
         self._ds_key = key
         self._ds_target = target[self._ds_idx].copy()
 
-    def _double_stance_solve(self, d, sole, Rf, target) -> None:
-        mid = 0.5 * (d.xpos[self.foot_body["r"]][:2] + d.xpos[self.foot_body["l"]][:2]) + self.com_rel0
-        pel = mid + self.com_off0
+    def _double_stance_solve(self, d, pel, Rf, target) -> None:
         # one pelvis height for both legs: the lower of the two legs' reach
         Rp = _rz(self.yaw)
         z = self.pelvis_z0
