@@ -22,8 +22,13 @@ def main() -> None:
     mgh = body.mass * 9.81 * body.height
     print(f"{'push':8s} {'outcome':8s} " + " ".join(f"{j.format(s='*'):>26s}" for j in JOINTS))
     for name, (peak, impulse) in MEDIANS.items():
-        r = simulate(Scenario(body=body, push=PushConfig(force=peak, duration=2 * impulse / peak, angle=90.0),
-                              sim=SimConfig(duration=5.0)))
+        r = simulate(
+            Scenario(
+                body=body,
+                push=PushConfig(force=peak, duration=2 * impulse / peak, angle=90.0),
+                sim=SimConfig(duration=5.0),
+            )
+        )
         cells = []
         for j in JOINTS:
             idx = [DOF_NAMES.index(j.format(s=s)) for s in ("r", "l")]

@@ -23,8 +23,9 @@ HIGH = dict(force=100.0, duration=0.75)  # median high-intensity push
 
 
 def _run(angle, push, character=None, **kw):
-    return simulate(Scenario(push=PushConfig(angle=angle, **push), sim=SimConfig(duration=5.0), **kw),
-                    character=character)
+    return simulate(
+        Scenario(push=PushConfig(angle=angle, **push), sim=SimConfig(duration=5.0), **kw), character=character
+    )
 
 
 @pytest.mark.parametrize("force", [40.0, 58.0, 70.0])
@@ -101,8 +102,9 @@ def test_legs_never_interpenetrate_on_side_pushes(angle):
 def test_leg_contact_is_on_by_default():
     m = make_character(BodyConfig()).model
     thigh_r, thigh_l = m.geom("thigh_r_geom").id, m.geom("thigh_l_geom").id
-    assert m.geom_contype[thigh_r] & m.geom_conaffinity[thigh_l] or m.geom_contype[thigh_l] & m.geom_conaffinity[
-        thigh_r]
+    assert (
+        m.geom_contype[thigh_r] & m.geom_conaffinity[thigh_l] or m.geom_contype[thigh_l] & m.geom_conaffinity[thigh_r]
+    )
     assert m.geom_type[thigh_r] == mujoco.mjtGeom.mjGEOM_CAPSULE
 
 

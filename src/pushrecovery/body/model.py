@@ -37,7 +37,7 @@ G = 9.81  #: gravitational acceleration [m/s^2]
 # Legs with leg contact on: right leg type 4, affinity 1|8; left leg type 8, affinity 1|4,
 # so a right-leg geom touches a left-leg geom but never one of its own side.
 #: Collision capsule radii of the thigh and shank, fractions of H (their boxes are drawn).
-LEG_CAPSULE_RADIUS = {"thigh": 0.030, "shank": 0.022}
+LEG_CAPSULE_RADIUS = {"thigh": 0.026, "shank": 0.020}
 CONTACT_SOLREF = (0.005, 1.0)  #: contact (time constant [s], damping ratio [-])
 _FLOOR_BITS = (1, 1)
 _BODY_BITS = (2, 1)

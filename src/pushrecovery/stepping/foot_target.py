@@ -100,13 +100,12 @@ def plan_step(
     sign = 1.0 if side == "r" else -1.0  # the swing foot's own side
     f = max(-0.45 * height, min(0.6 * height, f))
     if crossover:
-        # lands on the far side of the stance foot, a foot length ahead of it, so the shanks
-        # pass in front of each other instead of colliding
+        # lands on the far side of the stance foot, 1.1 foot length ahead of it, so the
+        # shanks pass in front of each other instead of colliding
         r = -sign * max(0.6 * hip_width, min(0.4 * height, -sign * r))
         f = max(f, 1.1 * foot_length)
     else:
         r = sign * max(hip_width, min(0.4 * height, sign * r))
     target = stance_foot + f * fwd + r * right
-    return StepPlan(
-        side, np.asarray(swing_foot, float).copy(), target, step_time(a2, b2, float(np.hypot(*v))), crossover
-    )
+    duration = step_time(a2, b2, float(np.hypot(*v)))
+    return StepPlan(side, np.asarray(swing_foot, float).copy(), target, duration, crossover)
