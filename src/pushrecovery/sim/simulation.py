@@ -102,6 +102,9 @@ class Simulation:
         has_extras = type(controller).extras is not Controller.extras
         extras_names: list[str] | None = None
         com_z = d.subtree_com[0, 2:3]  # view: CoM height of the current step
+        half_dt = 0.5 * m.opt.timestep
+        if ground:
+            i_all, i_right, i_left = (sensors.floor_contacts.start, sensors.grf[0].start, sensors.grf[1].start)
         # Hot loop: copies into preallocated arrays and the controller's own work only;
         # everything derivable (CoM, feet, angles, XCoM) is computed after the run from
         # the recorded state and sensor values.
@@ -136,12 +139,18 @@ class Simulation:
             rec.torque[k] = d.actuator_force
             rec.sensordata[k] = d.sensordata
             rec.n = k + 1
-            if d.time < t_start + t + 0.5 * m.opt.timestep:
+            if d.time < t_start + t + half_dt:
                 # MuJoCo reset the state (bad acceleration or non-finite numbers).
                 events.diverged_time, events.diverged_reason = t, _divergence(d) or "state reset by MuJoCo"
                 break
-            if events.fall_time is None and ground:
-                reason = _fall_reason(sensors, d.sensordata, float(com_z[0]), low_com)
+            # cheap test first (contact counts, CoM height); the reason only on a fall
+            sd = rec.sensordata[k]
+            if (
+                events.fall_time is None
+                and ground
+                and (sd[i_all] - sd[i_right] - sd[i_left] > 0.5 or com_z[0] < low_com)
+            ):
+                reason = _fall_reason(sensors, sd, float(com_z[0]), low_com)
                 if reason is not None:
                     events.fall_time, events.fall_reason = t, reason
                     stop_at = t + cfg.after_fall
