@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from contextlib import redirect_stderr, redirect_stdout
+from io import StringIO
+
 import pytest
 
 from pushrecovery import BodyConfig, PushConfig, Scenario, SimConfig, simulate
@@ -22,3 +25,19 @@ def run(height=1.70, mass=70.0, sim_duration=5.0, character=None, **push):
         sim=SimConfig(duration=sim_duration),
     )
     return simulate(scen, character=character)
+
+
+def run_cli(argv: list) -> tuple[int, str, str]:
+    """Run the CLI's ``main(argv)`` in-process; return (status, stdout, stderr).
+
+    argparse's own errors leave through ``SystemExit``; its code is the status.
+    """
+    from pushrecovery.cli import main
+
+    out, err = StringIO(), StringIO()
+    with redirect_stdout(out), redirect_stderr(err):
+        try:
+            rc = main([str(a) for a in argv])
+        except SystemExit as exc:
+            rc = exc.code if isinstance(exc.code, int) else 1
+    return rc, out.getvalue(), err.getvalue()

@@ -13,14 +13,12 @@ import math
 import os
 import subprocess
 import sys
-from contextlib import redirect_stderr, redirect_stdout
-from io import StringIO
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from pushrecovery.cli import main
+from conftest import run_cli
 
 FAST = ["--sim-duration", "2", "--start", "1", "--duration", "0.3", "--force", "40"]
 SIM_DURATION = 2.0
@@ -31,20 +29,6 @@ PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
 # --------------------------------------------------------------------------- helpers
-
-
-def run_cli(argv: list[str]) -> tuple[int, str, str]:
-    """Run ``main(argv)`` in-process; return (status, stdout, stderr).
-
-    argparse's own errors leave through ``SystemExit``; its code is the status.
-    """
-    out, err = StringIO(), StringIO()
-    with redirect_stdout(out), redirect_stderr(err):
-        try:
-            rc = main([str(a) for a in argv])
-        except SystemExit as exc:
-            rc = exc.code if isinstance(exc.code, int) else 1
-    return rc, out.getvalue(), err.getvalue()
 
 
 def snapshot(root: Path) -> dict[str, tuple[bool, int, int]]:

@@ -4,14 +4,12 @@ from __future__ import annotations
 
 import json
 import os
-from contextlib import redirect_stderr, redirect_stdout
-from io import StringIO
 from pathlib import Path
 
 import pytest
 
+from conftest import run_cli
 from pushrecovery import BodyConfig, PushConfig, PushRecoveryError, SimConfig, load_scenario, simulate
-from pushrecovery.cli import main
 
 FAST = ["--sim-duration", "2", "--start", "1", "--duration", "0.3", "--force", "40"]
 
@@ -28,17 +26,6 @@ start = 1.0
 [sim]
 duration = 2.0
 """
-
-
-def run_cli(argv: list) -> tuple[int, str, str]:
-    """Run ``main(argv)`` in-process; return (status, stdout, stderr)."""
-    out, err = StringIO(), StringIO()
-    with redirect_stdout(out), redirect_stderr(err):
-        try:
-            rc = main([str(a) for a in argv])
-        except SystemExit as exc:
-            rc = exc.code if isinstance(exc.code, int) else 1
-    return rc, out.getvalue(), err.getvalue()
 
 
 def listing(root: Path) -> set[str]:
