@@ -101,6 +101,7 @@ class RecoveryController(Controller):
         self.foot_body = {s: m.body(f"foot_{s}").id for s in SIDES}
         self.foot_geom = {s: m.geom(f"foot_{s}_geom").id for s in SIDES}
         self.thigh_body = {s: m.body(f"thigh_{s}").id for s in SIDES}
+        self.leg_mass = float(m.body_subtreemass[self.thigh_body["r"]])  # thigh + shank + foot [kg]
         self.hip_jnt = {s: np.array([m.joint(f"hip_{s}_{a}").id for a in ("flex", "abd", "rot")]) for s in SIDES}
         sx, sy, sz = m.geom_size[self.foot_geom["r"]]
         self.foot_half = (float(sx), float(sy))
@@ -158,7 +159,6 @@ class RecoveryController(Controller):
         self.closed = False  # one closing step per recovery
         self.n_steps = 0
         self.step_kinds: list[str] = []
-        self.pelvis_start = None
         self.com_start = None
         self.yaw = 0.0
         self._gains_sent = "unset"  # the first tick always sends the stance gains
@@ -288,7 +288,6 @@ class RecoveryController(Controller):
         if not closing:
             self.closed = False
         self.traj = SwingTrajectory(plan, t, self.H, self.p.H_s, self.yaw, detour=self._detour(plan, sole[stance]))
-        self.pelvis_start = d.xpos[self.pelvis].copy()
         self.com_start = com.copy()
         self.n_steps += 1
         self.stepped = True
@@ -411,9 +410,7 @@ class RecoveryController(Controller):
                 # re-evaluated until 70% of the swing, so a push that goes on after the
                 # trigger still gets a step long enough. The velocity is that of the body
                 # without the swing leg: the leg's own motion would feed back into its target.
-                thigh = self.thigh_body[sw]
-                m_leg = self.ch.model.body_subtreemass[thigh]
-                v_body = (self.M * vel[:2] - m_leg * d.subtree_linvel[thigh][:2]) / (self.M - m_leg)
+                v_body = self._body_velocity(d, vel, sw)
                 new = plan_step(
                     sw,
                     self.plan.start,
@@ -458,9 +455,7 @@ class RecoveryController(Controller):
             gc, idx = self.leg_gc[sw]
             tau[idx] += gc.hinge_torques(d)
             tau[self.leg_idx[st][:3]] += self._hip_reaction(d, sw, st)
-            thigh = self.thigh_body[sw]
-            m_leg = self.ch.model.body_subtreemass[thigh]
-            v_body = (self.M * vel[:2] - m_leg * d.subtree_linvel[thigh][:2]) / (self.M - m_leg)
+            v_body = self._body_velocity(d, vel, sw)
             f = np.array([*(self.k_com * (mid - com[:2]) - self.k_vel * v_body), 0.0])
             jac = self.chain[st].jacobian(d)
             t_leg, t_tr = self.chain[st].torques(d, f, jac=jac)
@@ -511,6 +506,13 @@ class RecoveryController(Controller):
             else 0.0
         )
         return cmd
+
+    def _body_velocity(self, d, vel: np.ndarray, swing: str) -> np.ndarray:
+        """(2,) horizontal CoM velocity of the body without the swing leg [m/s]:
+        (M v - m_leg v_leg) / (M - m_leg), v_leg the swing leg's subtree CoM velocity."""
+        thigh = self.thigh_body[swing]
+        m_leg = self.leg_mass
+        return (self.M * vel[:2] - m_leg * d.subtree_linvel[thigh][:2]) / (self.M - m_leg)
 
     def _hip_reaction(self, d, sw: str, st: str) -> np.ndarray:
         """Stance-hip torques (3,) that cancel the swing hip's reaction on the pelvis [N·m].
