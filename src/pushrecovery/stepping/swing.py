@@ -1,9 +1,11 @@
 """Swing-foot trajectory (paper Fig. 5).
 
 On the ground plane the sole centre moves on the straight line from lift-off to target,
-linearly in the phase phi = (t - t0) / StepTime; a crossover adds a detour in front of
-the stance leg (a half-sine bulge forward) so the swing foot goes around it. The height
-follows a Catmull-Rom spline through (phi, h / h_peak) knots, scaled by
+linearly in the phase phi = (t - t0) / StepTime. When that line crosses the stance foot's
+line (a crossover, or uncrossing after one), the path goes around the stance leg instead:
+forward (or backward) first, then across, with a bulge ``detour`` that rises and falls
+as a quarter sine, so the swing shank passes in front of (behind) the stance shank. The
+height follows a Catmull-Rom spline through (phi, h / h_peak) knots, scaled by
 
     h_peak = H_s · (0.15 · step length + 0.03 · H)
 

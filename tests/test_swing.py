@@ -1,0 +1,96 @@
+"""Swing trajectory and foot targets (Fig. 5, eqs. 6-7)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pushrecovery.stepping.foot_target import StepPlan, plan_step, step_time
+from pushrecovery.stepping.swing import HEIGHT_KNOTS, SwingTrajectory, catmull_rom
+
+
+def test_catmull_rom_passes_through_its_knots():
+    for x, y in HEIGHT_KNOTS:
+        assert catmull_rom(HEIGHT_KNOTS, x) == pytest.approx(y)
+
+
+def _plan(target=(0.1, 0.5), crossover=False):
+    return StepPlan("r", np.array([0.1, 0.0]), np.array(target), 0.4, crossover)
+
+
+def test_straight_swing_starts_and_ends_on_the_line_and_lifts_with_the_step_length():
+    short = SwingTrajectory(_plan((0.1, 0.2)), 1.0, 1.7, 1.0, 0.0)
+    long = SwingTrajectory(_plan((0.1, 0.6)), 1.0, 1.7, 1.0, 0.0)
+    np.testing.assert_allclose(long.position(1.0), [0.1, 0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(long.position(1.4)[:2], [0.1, 0.6], atol=1e-12)
+    assert long.position(1.4)[2] < 0  # pressed into the floor at the end
+    mid = [long.position(t) for t in np.linspace(1.0, 1.4, 41)]
+    assert all(abs(p[0] - 0.1) < 1e-12 for p in mid)  # straight on the ground plane
+    assert max(p[2] for p in mid) > max(short.position(t)[2] for t in np.linspace(1.0, 1.4, 41))
+    assert long.position(1.6)[2] < long.position(1.4)[2]  # keeps sinking until contact
+
+
+def test_height_gain_scales_the_clearance():
+    a = SwingTrajectory(_plan(), 0.0, 1.7, 1.0, 0.0)
+    b = SwingTrajectory(_plan(), 0.0, 1.7, 2.0, 0.0)
+    assert b.position(0.12)[2] == pytest.approx(2 * a.position(0.12)[2])
+
+
+def test_detour_goes_around_in_front_then_lands_on_target():
+    plan = StepPlan("r", np.array([0.09, 0.06]), np.array([-0.25, 0.35]), 0.3, True)
+    tr = SwingTrajectory(plan, 0.0, 1.7, 1.0, 0.0, detour=0.2)
+    path = np.array([tr.position(t) for t in np.linspace(0, 0.3, 61)])
+    # when the foot crosses x = -0.09 (the stance foot's line) it is well ahead of it
+    k = int(np.argmin(np.abs(path[:, 0] + 0.09)))
+    assert path[k, 1] > 0.06 + 0.2
+    np.testing.assert_allclose(path[-1, :2], [-0.25, 0.35], atol=1e-9)
+
+
+def test_plan_step_eq6_eq7_and_limits():
+    p = plan_step(
+        "l",
+        np.array([-0.09, 0.06]),
+        np.array([0.09, 0.06]),
+        np.array([0.0, 0.5]),
+        1.75,
+        0.0,
+        a1=1 / 1.75,
+        a2=0.1845,
+        b2=0.2722,
+        hip_width=0.18,
+        foot_length=0.27,
+        crossover=False,
+    )
+    np.testing.assert_allclose(p.target, [-0.09, 0.06 + 0.5], atol=1e-12)  # foot + a1 H v
+    assert p.duration == pytest.approx(step_time(0.1845, 0.2722, 0.5))
+    far = plan_step(
+        "l",
+        np.array([-0.09, 0.06]),
+        np.array([0.09, 0.06]),
+        np.array([0.0, 5.0]),
+        1.75,
+        0.0,
+        a1=1 / 1.75,
+        a2=0.1845,
+        b2=0.2722,
+        hip_width=0.18,
+        foot_length=0.27,
+        crossover=False,
+    )
+    assert far.target[1] - 0.06 == pytest.approx(0.6 * 1.75)  # clipped at 0.6 H forward
+    cross = plan_step(
+        "r",
+        np.array([0.09, 0.06]),
+        np.array([-0.09, 0.06]),
+        np.array([-0.4, 0.0]),
+        1.75,
+        0.0,
+        a1=1 / 1.75,
+        a2=0.1845,
+        b2=0.2722,
+        hip_width=0.18,
+        foot_length=0.27,
+        crossover=True,
+    )
+    assert cross.target[0] < -0.09  # lands past the stance foot
+    assert cross.target[1] >= 0.06 + 0.27  # ahead of it
