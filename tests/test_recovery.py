@@ -117,3 +117,22 @@ def test_stickiness_is_the_foot_friction():
     assert ch.model.geom_friction[ch.foot_geoms[0], 0] == pytest.approx(stickiness_friction(0.25, 0.8))
     assert stickiness_friction(0.5, 0.8) == pytest.approx(0.8)
     assert stickiness_friction(1.0, 0.8) == pytest.approx(0.05)
+
+
+@pytest.mark.parametrize("force", [90.0, 100.0, 120.0])
+def test_high_pushes_from_behind_are_recovered(character, force):
+    """From behind the recovery is robust over the high-intensity range: it steps and
+    comes to rest (not so yet for lateral and oblique pushes: see the issue notes)."""
+    r = _run(90.0, dict(force=force, duration=0.75), character)
+    assert r.summary["outcome"] == "stepped"
+    assert 1 <= r.summary["n_steps"] <= 3
+    assert r.summary["time_to_rest_s"] is not None
+
+
+@pytest.mark.parametrize("height,mass", [(1.55, 50.0), (1.55, 100.0), (1.95, 50.0), (1.95, 100.0)])
+def test_high_push_from_behind_recovered_across_body_sizes(height, mass):
+    r = simulate(
+        Scenario(body=BodyConfig(height, mass), push=PushConfig(angle=90.0, **HIGH), sim=SimConfig(duration=5.0))
+    )
+    assert r.summary["outcome"] in ("stood", "stepped")
+    assert r.summary["time_to_rest_s"] is not None
