@@ -25,6 +25,32 @@ def test_profile_area_and_cumulative(kind, area):
     np.testing.assert_allclose(p.cumulative(u), num, atol=1e-6)
 
 
+@pytest.mark.parametrize("p,area", [(1.0, 2 / np.pi), (2.0, 0.5), (4.0, 3 / 8)])
+def test_power_sine_area(p, area):
+    prof = standard_profile("power-sine", exponent=p)
+    assert prof.area == pytest.approx(area, rel=1e-6)  # the integral of sin(pi u)^p
+    assert prof.value(0.5) == pytest.approx(1.0)
+    u = np.linspace(0, 1, 20001)
+    s = prof.value(u)
+    num = np.concatenate([[0], np.cumsum(0.5 * (s[1:] + s[:-1]) * np.diff(u))])
+    np.testing.assert_allclose(prof.cumulative(u), num, atol=1e-6)
+
+
+def test_push_gain_scales_the_applied_push(character):
+    from pushrecovery.params import ModelParams
+
+    res = simulate(
+        Scenario(
+            push=PushConfig(force=50, duration=0.3, profile="rectangle"),
+            sim=SimConfig(duration=1.5),
+            params=ModelParams(a_PUSH=1.8),
+        ),
+        character=character,
+    )
+    assert res.summary["push_impulse_applied_Ns"] == pytest.approx(1.8 * 50 * 0.3, rel=1e-9)
+    assert res.summary["push_peak_force_N"] == pytest.approx(1.8 * 50)
+
+
 def test_file_profile_cumulative_matches_trapezoid(tmp_path):
     vals = np.array([0.0, 10.0, 40.0, 35.0, 5.0, 0.0])
     f = tmp_path / "force.csv"

@@ -50,7 +50,8 @@ def _add_push_args(p: argparse.ArgumentParser) -> None:
     g.add_argument("--duration", type=_number, help="push duration [s]")
     g.add_argument("--angle", type=_number, help="push direction [deg]: 90 from behind, 0/180 lateral")
     g.add_argument("--start", type=_number, help="push onset [s] (default 1.0)")
-    g.add_argument("--profile", help="rectangle, triangle (default), half-sine or file")
+    g.add_argument("--profile", help="rectangle, triangle (default), half-sine, power-sine or file")
+    g.add_argument("--exponent", type=_number, help="p of the power-sine profile sin(pi u)^p (default 2)")
     g.add_argument("--force-file", dest="file", help="CSV force series (one value in N per sample)")
     g.add_argument("--sample-rate", type=_number, help="sample rate of --force-file [Hz] (default 200)")
     g.add_argument("--push-body", dest="body", help="body pushed (default thorax)")
@@ -128,6 +129,7 @@ def _cmd_simulate(args) -> int:
             "sample_rate": args.sample_rate,
             "body": args.body,
             "point_height": args.point_height,
+            "exponent": args.exponent,
         },
         "sim": {"duration": args.sim_duration, "control_period": args.control_period},
         "physics": {"timestep": args.timestep},
@@ -156,7 +158,7 @@ def _cmd_sweep(args) -> int:
     from pushrecovery.params import default_params, load_params
     from pushrecovery.push.profile import PROFILES
 
-    check_choice("profile", args.profile, PROFILES[:3])
+    check_choice("profile", args.profile, PROFILES[:4])
     body = BodyConfig(height=args.height, mass=args.mass)
     params = load_params(args.params) if args.params else default_params()
     spec = SweepSpec(

@@ -7,13 +7,17 @@ interval [t0, t1], the mean force F_peak · duration · (S(u1) - S(u0)) / (t1 - 
 applied impulse equals the requested one to rounding, whatever the alignment.
 
 Shapes: ``rectangle`` (S(1) = 1), ``triangle`` (peak at mid-push, S(1) = 1/2),
-``half-sine`` (S(1) = 2/pi), and ``file``: a measured series, one force value per
-sample at a given sample rate, linearly interpolated and scaled to unit peak.
+``half-sine`` (S(1) = 2/pi), ``power-sine`` sin(pi u)^p (symmetric, S(1) falls from 1
+at p -> 0 through 2/pi at p = 1 and about 1/2 at p = 2; any area in (0, 1) has one p, the
+shape that fits the human trials, see :mod:`pushrecovery.data.scenario`), and ``file``: a
+measured series, one force value per sample at a given sample rate, linearly
+interpolated and scaled to unit peak.
 """
 
 from __future__ import annotations
 
 import csv
+import functools
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,7 +26,7 @@ import numpy as np
 
 from pushrecovery.errors import PushRecoveryError
 
-PROFILES = ("rectangle", "triangle", "half-sine", "file")
+PROFILES = ("rectangle", "triangle", "half-sine", "power-sine", "file")
 
 
 @dataclass(frozen=True)
@@ -31,6 +35,7 @@ class Profile:
 
     kind: str
     samples: np.ndarray | None = field(default=None, repr=False)  # file: (n,) unit-peak
+    exponent: float = 2.0  # power-sine: p
 
     def value(self, u: np.ndarray | float) -> np.ndarray:
         """s(u) [-], zero outside [0, 1]."""
@@ -42,6 +47,8 @@ class Profile:
             s = 1.0 - np.abs(2.0 * u - 1.0)
         elif self.kind == "half-sine":
             s = np.sin(np.pi * np.clip(u, 0, 1))
+        elif self.kind == "power-sine":
+            s = np.sin(np.pi * np.clip(u, 0, 1)) ** self.exponent
         else:
             x = np.linspace(0.0, 1.0, len(self.samples))
             s = np.interp(u, x, self.samples)
@@ -56,6 +63,9 @@ class Profile:
             return np.where(u <= 0.5, u**2, 0.5 - (1.0 - u) ** 2)
         if self.kind == "half-sine":
             return (1.0 - np.cos(np.pi * u)) / np.pi
+        if self.kind == "power-sine":
+            x, c = _power_sine_table(self.exponent)
+            return np.interp(u, x, c)
         x = np.linspace(0.0, 1.0, len(self.samples))
         seg = np.concatenate([[0.0], np.cumsum(0.5 * (self.samples[1:] + self.samples[:-1]) * np.diff(x))])
         i = np.clip(np.searchsorted(x, u, side="right") - 1, 0, len(x) - 2)
@@ -69,11 +79,20 @@ class Profile:
         return float(self.cumulative(1.0))
 
 
-def standard_profile(kind: str) -> Profile:
-    """One of the analytic shapes."""
-    if kind not in PROFILES[:3]:
+@functools.lru_cache(maxsize=256)
+def _power_sine_table(p: float) -> tuple[np.ndarray, np.ndarray]:
+    """Cumulative integral of sin(pi u)^p on a fine grid (trapezoid, 4001 points)."""
+    x = np.linspace(0.0, 1.0, 4001)
+    v = np.sin(np.pi * x) ** p
+    c = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(x))])
+    return x, c
+
+
+def standard_profile(kind: str, exponent: float = 2.0) -> Profile:
+    """One of the analytic shapes (``exponent``: p of the power sine)."""
+    if kind not in PROFILES[:4]:
         raise PushRecoveryError(f"unknown profile {kind!r}: allowed are {', '.join(PROFILES)}")
-    return Profile(kind)
+    return Profile(kind, exponent=float(exponent))
 
 
 @dataclass(frozen=True)

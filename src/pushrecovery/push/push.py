@@ -32,12 +32,13 @@ class PushConfig:
         duration: push duration [s]; for a file profile without it, the file's length.
         angle: horizontal direction [deg], 90 = from behind (see module docstring).
         start: push onset [s], after the settle phase.
-        profile: one of rectangle, triangle, half-sine, file.
+        profile: one of rectangle, triangle, half-sine, power-sine, file.
         file: force series CSV (one value per sample) for ``profile = "file"``.
         sample_rate: the file's sample rate [Hz].
         body: body pushed.
         point_height: height of the point of application above the floor, standing
             pose [m]; ``None``: 0.05 H above the thorax centre (the experiment's pole).
+        exponent: p of the power-sine profile sin(pi u)^p [-].
     """
 
     force: float | None = None
@@ -50,6 +51,7 @@ class PushConfig:
     sample_rate: float = 200.0
     body: str = "thorax"
     point_height: float | None = None
+    exponent: float = 2.0
 
     def __post_init__(self) -> None:
         check_choice("profile", self.profile, PROFILES)
@@ -73,6 +75,7 @@ class PushConfig:
             raise PushRecoveryError(f"a force file was given but the profile is {self.profile!r}: use profile 'file'")
         if self.point_height is not None:
             check_range("push point height", self.point_height, 0.0, None, unit="m", lo_open=True)
+        check_range("power-sine exponent", self.exponent, 0.05, 100.0)
 
 
 @dataclass(frozen=True)
@@ -138,7 +141,7 @@ def resolve_push(cfg: PushConfig, character, series: ForceSeries | None = None, 
         else:
             peak = cfg.impulse / (duration * profile.area)
     else:
-        profile = standard_profile(cfg.profile)
+        profile = standard_profile(cfg.profile, cfg.exponent)
         duration = cfg.duration
         if cfg.force is None and cfg.impulse is None:
             raise PushRecoveryError("give the push as peak force (--force N) or impulse (--impulse N·s)")
@@ -157,7 +160,7 @@ def resolve_push(cfg: PushConfig, character, series: ForceSeries | None = None, 
     local = d.xmat[bid].reshape(3, 3).T @ (world - d.xpos[bid])
     return Push(
         profile,
-        float(peak),
+        float(peak) * gain,
         float(duration),
         float(cfg.start),
         direction_vector(cfg.angle),

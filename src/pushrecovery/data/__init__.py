@@ -1,0 +1,21 @@
+"""The human push trials: reading the measured table and series, and turning trials into scenarios.
+
+The data itself is third-party human-subject data and is never part of this repository:
+it is read from :func:`default_data_dir` (``$PUSHRECOVERY_DATA``, or
+``../shared/data/push-trials`` next to the repository) or from a path the user gives.
+"""
+
+from pushrecovery.data.scenario import power_sine_exponent, power_sine_profile, trial_push, trial_scenario
+from pushrecovery.data.trials import Trial, default_data_dir, load_series, load_trials, subject_split
+
+__all__ = [
+    "Trial",
+    "default_data_dir",
+    "load_series",
+    "load_trials",
+    "power_sine_exponent",
+    "power_sine_profile",
+    "subject_split",
+    "trial_push",
+    "trial_scenario",
+]
