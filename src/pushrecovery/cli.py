@@ -106,6 +106,18 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--out", required=True, help="output folder (sweep.csv, sweep.json, balance_map.png)")
     w.add_argument("--quiet", action="store_true", help="no progress bar")
 
+    v = sub.add_parser(
+        "validate", help="simulate the human push trials and compare (step trigger, displacement, torques)"
+    )
+    v.add_argument(
+        "--trials", help="trial folder or trials.csv (default $PUSHRECOVERY_DATA or ../shared/data/push-trials)"
+    )
+    v.add_argument("--params", help="parameter TOML file (default: the package's parameter set)")
+    v.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="worker processes (default: all cores)")
+    v.add_argument("--limit", type=int, help="simulate only the first N trials (a quick look)")
+    v.add_argument("--out", required=True, help="output folder (trials.csv, validation.json, report.md, figures)")
+    v.add_argument("--quiet", action="store_true", help="no progress bar")
+
     m = sub.add_parser("model", help="export the generated MuJoCo model (MJCF)")
     _add_body_args(m)
     m.add_argument("--out", required=True, help="output .xml file")
@@ -185,6 +197,39 @@ def _cmd_sweep(args) -> int:
     return 0
 
 
+def _cmd_validate(args) -> int:
+    from pushrecovery.analysis.validate import run_validation, summarize, write_validation
+    from pushrecovery.data.trials import default_data_dir, load_trials
+    from pushrecovery.io.run_folder import check_writable
+    from pushrecovery.params import default_params, load_params
+
+    path = Path(args.trials) if args.trials else default_data_dir()
+    trials, rejected = load_trials(path, strict=False)
+    for row, why in rejected:
+        print(f"pushrecovery: row {row} of {path} not simulated: {why}", file=sys.stderr)
+    if args.limit is not None:
+        if args.limit < 1:
+            raise PushRecoveryError(f"--limit {args.limit}: must be at least 1")
+        trials = trials[: args.limit]
+    params = load_params(args.params) if args.params else default_params()
+    out = Path(args.out)
+    check_writable(out)
+    import time
+
+    t0 = time.perf_counter()
+    results = run_validation(trials, params, workers=args.workers, progress=not args.quiet and sys.stderr.isatty())
+    summary = summarize(results, params)
+    write_validation(out, results, summary, rejected)
+    if not args.quiet:
+        st = summary["step_trigger"]
+        print(
+            f"{len(trials)} trials in {time.perf_counter() - t0:.1f} s with {args.workers} worker(s): step trigger "
+            f"sensitivity {st['sensitivity']:.3f}, precision {st['precision']:.3f}, accuracy {st['accuracy']:.3f}; "
+            f"wrote {out}/"
+        )
+    return 0
+
+
 def _cmd_model(args) -> int:
     from pushrecovery.body.model import BodyConfig, model_xml
     from pushrecovery.io.config_file import dataclass_from_mapping
@@ -218,6 +263,8 @@ def main(argv: list[str] | None = None) -> int:
             return _cmd_model(args)
         if args.command == "sweep":
             return _cmd_sweep(args)
+        if args.command == "validate":
+            return _cmd_validate(args)
     except PushRecoveryError as exc:
         print(f"pushrecovery: error: {exc}", file=sys.stderr)
         return 2

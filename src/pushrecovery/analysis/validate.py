@@ -1,0 +1,288 @@
+"""Validation against the human push trials (paper §7): one simulation per trial.
+
+Each trial becomes a scenario (:func:`pushrecovery.data.scenario.trial_scenario`: the
+subject's height and mass, the push's direction, peak, duration and impulse); the
+simulations run in worker processes, each compiling one model per body size. Compared
+with the measurements:
+
+* step trigger: sensitivity, precision, accuracy, 'positive' meaning a step (§7.3) —
+  a simulation "stepped" when its controller took at least one step;
+* final CoM displacement (horizontal, from push onset to the end of the run) over the
+  trials where the person stepped: MAE, RMSE, Pearson r;
+* peak horizontal CoM speed: MAE;
+* the same per push direction;
+* lower-limb torques against the Anderson et al. (2007) limits T(θ, ω): the fraction of
+  control ticks within the limit, per exertion (hip/knee extension and flexion, ankle
+  plantar- and dorsiflexion), over all trials;
+* step type: among the trials where both stepped, the fraction whose first simulated
+  step is of the human's kind (``CrossoverIndex`` 1: crossover, -1: side step).
+
+The measured trials' series are too few for an SPM comparison of CoM trajectories (one
+trial with a CoM series and a known push): the report says so rather than testing one
+curve against itself.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+from collections import defaultdict
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+
+import numpy as np
+
+from pushrecovery.data.trials import Trial
+from pushrecovery.errors import PushRecoveryError
+from pushrecovery.params import ModelParams
+
+ROW_COLUMNS = (
+    "subject",
+    "push_name",
+    "angle_deg",
+    "intensity",
+    "height_m",
+    "mass_kg",
+    "impulse_Ns",
+    "peak_force_N",
+    "duration_s",
+    "measured_step",
+    "simulated_step",
+    "simulated_outcome",
+    "n_steps",
+    "measured_displacement_m",
+    "simulated_displacement_m",
+    "measured_peak_speed_m_s",
+    "simulated_peak_speed_m_s",
+    "simulated_step_onset_s",
+    "measured_step_type",
+    "simulated_step_type",
+)
+EXERTIONS = (
+    "hip_extension",
+    "hip_flexion",
+    "knee_extension",
+    "knee_flexion",
+    "ankle_plantarflexion",
+    "ankle_dorsiflexion",
+)
+
+_CHARACTERS: dict = {}
+
+
+def _simulate_trial(trial: Trial, params: ModelParams) -> dict:
+    """One trial's simulation and comparison row (runs in a worker)."""
+    from pushrecovery.api import simulate
+    from pushrecovery.body.character import make_character
+    from pushrecovery.body.joints import DOF_NAMES
+    from pushrecovery.data.scenario import trial_scenario
+    from pushrecovery.validation.torque_limits import check_recording
+
+    scen = trial_scenario(trial, params=params)
+    ch = _CHARACTERS.get(scen.body)
+    if ch is None:
+        ch = _CHARACTERS[scen.body] = make_character(scen.body)
+    r = simulate(scen, character=ch)
+    s, rec = r.summary, r.recording
+    kinds = s.get("step_kinds", [])
+    row = {
+        "subject": trial.subject,
+        "push_name": trial.push_name,
+        "angle_deg": trial.angle,
+        "intensity": trial.intensity,
+        "height_m": trial.height,
+        "mass_kg": trial.mass,
+        "impulse_Ns": trial.impulse,
+        "peak_force_N": trial.peak_force,
+        "duration_s": trial.duration,
+        "measured_step": int(trial.stepped),
+        "simulated_step": int(s["n_steps"] > 0),
+        "simulated_outcome": s["outcome"],
+        "n_steps": s["n_steps"],
+        "measured_displacement_m": math.hypot(trial.final_x, trial.final_y),
+        "simulated_displacement_m": s["final_com_displacement_m"],
+        "measured_peak_speed_m_s": trial.max_speed,
+        "simulated_peak_speed_m_s": s["peak_com_speed_m_s"],
+        "simulated_step_onset_s": "" if s["first_step_onset_s"] is None else s["first_step_onset_s"],
+        "measured_step_type": {1: "crossover", -1: "side", 0: ""}[trial.crossover],
+        "simulated_step_type": ("crossover" if kinds and kinds[0] == "crossover" else "side") if kinds else "",
+    }
+    velocity = rec.qvel[:, ch.dadr]
+    checks = check_recording(rec.time, rec.angle, rec.torque, trial.mass, trial.height, DOF_NAMES, velocity)
+    within = {ex: [0, 0.0] for ex in EXERTIONS}
+    for c in checks:
+        if c.n:
+            within[c.torque][0] += c.n
+            within[c.torque][1] += c.n * c.fraction_within
+    return {"row": row, "within": within}
+
+
+def run_validation(trials: list[Trial], params: ModelParams, workers: int = 1, progress: bool = False) -> list[dict]:
+    """Simulate every trial; results in the trials' order."""
+    if workers < 1:
+        raise PushRecoveryError(f"workers = {workers}: must be at least 1")
+    results: list[dict | None] = [None] * len(trials)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(trials), desc="validate", unit="trial")
+    if workers == 1:
+        for i, t in enumerate(trials):
+            results[i] = _simulate_trial(t, params)
+            if bar is not None:
+                bar.update(1)
+    else:
+        import multiprocessing as mp
+
+        ctx = mp.get_context("fork") if os.name == "posix" else mp.get_context()
+        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
+            futs = {ex.submit(_simulate_trial, t, params): i for i, t in enumerate(trials)}
+            for fut in as_completed(futs):
+                results[futs[fut]] = fut.result()
+                if bar is not None:
+                    bar.update(1)
+    if bar is not None:
+        bar.close()
+    return results  # type: ignore[return-value]
+
+
+def _metrics(rows: list[dict]) -> dict:
+    from pushrecovery.validation.metrics import confusion, displacement_errors, mae
+
+    m = np.array([r["measured_step"] for r in rows], bool)
+    s = np.array([r["simulated_step"] for r in rows], bool)
+    cm = confusion(m, s)
+    steppers = [r for r in rows if r["measured_step"]]
+    disp = displacement_errors(
+        [r["measured_displacement_m"] for r in steppers], [r["simulated_displacement_m"] for r in steppers]
+    )
+    return {
+        "n_trials": len(rows),
+        "step_trigger": {k: cm[k] for k in ("sensitivity", "precision", "accuracy", "tp", "fp", "tn", "fn")},
+        "final_displacement": {k: disp[k] for k in ("mae_m", "rmse_m", "corr", "n")},
+        "peak_speed": {
+            "mae_m_s": mae([r["measured_peak_speed_m_s"] for r in rows], [r["simulated_peak_speed_m_s"] for r in rows])
+            if rows
+            else math.nan
+        },
+        "falls": int(sum(r["simulated_outcome"] == "fell" for r in rows)),
+    }
+
+
+def summarize(results: list[dict], params: ModelParams) -> dict:
+    """The ``validation.json`` content."""
+    rows = [r["row"] for r in results]
+    out = _metrics(rows)
+    by_angle = defaultdict(list)
+    for r in rows:
+        by_angle[f"{r['angle_deg']:g}"].append(r)
+    out["by_angle"] = {a: _metrics(v) for a, v in sorted(by_angle.items(), key=lambda kv: float(kv[0]))}
+    tot = {ex: [0, 0.0] for ex in EXERTIONS}
+    for r in results:
+        for ex, (n, w) in r["within"].items():
+            tot[ex][0] += n
+            tot[ex][1] += w
+    out["torque_within_limits"] = {ex: (w / n if n else math.nan) for ex, (n, w) in tot.items()}
+    both = [r for r in rows if r["measured_step"] and r["simulated_step"]]
+    out["crossover_agreement"] = (
+        float(np.mean([r["measured_step_type"] == r["simulated_step_type"] for r in both])) if both else math.nan
+    )
+    out["crossover_agreement_n"] = len(both)
+    out["a_push"] = params.a_PUSH
+    return out
+
+
+def _clean(x):
+    if isinstance(x, dict):
+        return {k: _clean(v) for k, v in x.items()}
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
+def write_validation(out: Path, results: list[dict], summary: dict, rejected: list[tuple[int, str]]) -> None:
+    """trials.csv, validation.json, figures and report.md into ``out`` (atomically per file)."""
+    from pushrecovery.validation.metrics import plot_confusion, plot_scatter
+
+    out.mkdir(parents=True, exist_ok=True)
+    rows = [r["row"] for r in results]
+    tmp = out / ".trials.csv.partial"
+    with tmp.open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=ROW_COLUMNS)
+        w.writeheader()
+        w.writerows(rows)
+    tmp.replace(out / "trials.csv")
+    (out / "validation.json").write_text(json.dumps(_clean(summary), indent=2) + "\n")
+    m = np.array([r["measured_step"] for r in rows], bool)
+    s = np.array([r["simulated_step"] for r in rows], bool)
+    from pushrecovery.validation.metrics import confusion
+
+    plot_confusion(confusion(m, s), out / "confusion.png")
+    st = [r for r in rows if r["measured_step"]]
+    if st:
+        plot_scatter(
+            [r["measured_displacement_m"] for r in st],
+            [r["simulated_displacement_m"] for r in st],
+            out / "displacement.png",
+            title="final CoM displacement, trials where the person stepped",
+        )
+    _report(out, summary, rejected)
+
+
+def _fmt(v) -> str:
+    return (
+        "n/a"
+        if v is None or (isinstance(v, float) and not math.isfinite(v))
+        else (f"{v:.3f}" if isinstance(v, float) else str(v))
+    )
+
+
+def _report(out: Path, s: dict, rejected) -> None:
+    st, fd = s["step_trigger"], s["final_displacement"]
+    lines = [
+        "# Validation against the human push trials",
+        "",
+        f"{s['n_trials']} trials simulated, push gain a_PUSH = {s['a_push']:g}; {s['falls']} simulated falls.",
+        "",
+        "## Step trigger ('positive' = a step)",
+        "",
+        f"sensitivity {_fmt(st['sensitivity'])}, precision {_fmt(st['precision'])}, accuracy {_fmt(st['accuracy'])} "
+        f"(tp {st['tp']}, fp {st['fp']}, tn {st['tn']}, fn {st['fn']})",
+        "",
+        "![confusion](confusion.png)",
+        "",
+        "## Final CoM displacement (trials where the person stepped)",
+        "",
+        f"MAE {_fmt(fd['mae_m'])} m, RMSE {_fmt(fd['rmse_m'])} m, r {_fmt(fd['corr'])} (n = {fd['n']})",
+        "",
+        "![displacement](displacement.png)",
+        "",
+        "## By push direction",
+        "",
+        "| angle | n | sensitivity | precision | accuracy | disp. MAE [m] | disp. r | peak-speed MAE [m/s] |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for a, v in s["by_angle"].items():
+        lines.append(
+            f"| {a} | {v['n_trials']} | {_fmt(v['step_trigger']['sensitivity'])} | {_fmt(v['step_trigger']['precision'])}"
+            f" | {_fmt(v['step_trigger']['accuracy'])} | {_fmt(v['final_displacement']['mae_m'])} | "
+            f"{_fmt(v['final_displacement']['corr'])} | {_fmt(v['peak_speed']['mae_m_s'])} |"
+        )
+    lines += ["", "## Lower-limb torques within the Anderson (2007) limits (fraction of ticks)", ""]
+    lines += [f"- {k}: {_fmt(v)}" for k, v in s["torque_within_limits"].items()]
+    lines += [
+        "",
+        f"Step type agreement (both stepped, n = {s['crossover_agreement_n']}): {_fmt(s['crossover_agreement'])}",
+        "",
+        "CoM trajectories: the data hold one CoM series with a known push (trial_com.csv); an SPM "
+        "two-sample test needs groups of curves, so none is reported here.",
+    ]
+    if rejected:
+        lines += ["", "## Rows not simulated", ""] + [f"- row {r}: {why}" for r, why in rejected]
+    (out / "report.md").write_text("\n".join(lines) + "\n")
+
+
+__all__ = ["run_validation", "summarize", "write_validation"]

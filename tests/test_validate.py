@@ -1,0 +1,75 @@
+"""Validation pipeline on synthetic trials with known measured answers."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import pytest
+
+from conftest import run_cli
+from pushrecovery.analysis.validate import run_validation, summarize, write_validation
+from pushrecovery.data.trials import Trial
+from pushrecovery.params import default_params
+
+
+def _trial(**kw) -> Trial:
+    base = Trial("S1", 0, "PL90_1", "L", 90.0, 70.0, 1.70, False, 15.0, 55.0, 0.6, None, 0.8, 0.2, 0.0, 0.02, 0)
+    return dataclasses.replace(base, **kw)
+
+
+TRIALS = [
+    _trial(),  # small push, the person stood: the model stands too
+    _trial(
+        subject="S2",
+        push_name="PH90_1",
+        intensity="H",
+        stepped=True,
+        impulse=42.0,
+        peak_force=150.0,
+        duration=0.75,
+        step_onset=1.3,
+        final_y=0.5,
+        crossover=-1,
+        max_speed=0.9,
+    ),
+]
+
+
+@pytest.fixture(scope="module")
+def results():
+    return run_validation(TRIALS, default_params(), workers=1)
+
+
+def test_rows_and_summary(results, tmp_path):
+    rows = [r["row"] for r in results]
+    assert [r["measured_step"] for r in rows] == [0, 1]
+    assert rows[0]["simulated_step"] == 0 and rows[0]["simulated_outcome"] == "stood"
+    assert rows[1]["simulated_step"] == 1  # a 150 N, 0.75 s push from behind is stepped
+    s = summarize(results, default_params())
+    st = s["step_trigger"]
+    assert (st["tp"], st["fp"], st["tn"], st["fn"]) == (1, 0, 1, 0)
+    assert st["accuracy"] == 1.0
+    assert s["final_displacement"]["n"] == 1
+    assert s["final_displacement"]["mae_m"] == pytest.approx(abs(rows[1]["simulated_displacement_m"] - 0.5))
+    assert set(s["by_angle"]) == {"90"}
+    assert all(0.0 <= v <= 1.0 for v in s["torque_within_limits"].values())
+    assert s["a_push"] == 1.0
+    write_validation(tmp_path, results, s, [(7, "example rejected row")])
+    for f in ("trials.csv", "validation.json", "report.md", "confusion.png", "displacement.png"):
+        assert (tmp_path / f).is_file(), f
+    assert json.loads((tmp_path / "validation.json").read_text())["n_trials"] == 2
+    assert "row 7: example rejected row" in (tmp_path / "report.md").read_text()
+
+
+def test_parallel_equals_serial(results):
+    par = run_validation(TRIALS, default_params(), workers=2)
+    assert [r["row"] for r in par] == [r["row"] for r in results]
+
+
+def test_cli_reports_a_malformed_table(tmp_path):
+    bad = tmp_path / "trials.csv"
+    bad.write_text("a,b,c\n1,2,3\n")
+    rc, _, err = run_cli(["validate", "--trials", bad, "--out", tmp_path / "out"])
+    assert rc == 2 and "pushrecovery: error:" in err and str(bad) in err
+    assert not (tmp_path / "out").exists()
