@@ -111,15 +111,26 @@ class BalanceMeasures:
     inside: bool
 
 
-def balance_measures(polygon: np.ndarray, com: np.ndarray, vel: np.ndarray, omega0: float) -> BalanceMeasures:
-    """DtB, TtBoS, MoS and XCoM for a BoS ``polygon`` (k, 2), CoM and velocity (>= 2,)."""
+def polygon_edges(polygon: np.ndarray) -> list[tuple[float, float, float, float]]:
+    """Edges (ax, ay, ex, ey) of a polygon, to pass to :func:`balance_measures` when the
+    same polygon is used many times."""
+    return _edges(polygon)
+
+
+def balance_measures(
+    polygon: np.ndarray, com: np.ndarray, vel: np.ndarray, omega0: float, edges=None
+) -> BalanceMeasures:
+    """DtB, TtBoS, MoS and XCoM for a BoS ``polygon`` (k, 2), CoM and velocity (>= 2,).
+
+    ``edges``: :func:`polygon_edges` of the polygon, if already computed.
+    """
     c = np.asarray(com, float)[:2]
     v = np.asarray(vel, float)[:2]
     x = c + v / omega0
     speed = float(np.hypot(*v))
     if len(polygon) < 3:  # no support at all (both feet in the air)
         return BalanceMeasures(-math.inf, -math.inf, -math.inf, x, False)
-    e = _edges(polygon)
+    e = edges or _edges(polygon)
     is_in = inside(polygon, c, e)
     if speed < 1e-9:
         d = distance_to_boundary(polygon, c, e) * (1.0 if is_in else -1.0)

@@ -29,7 +29,7 @@ import math
 import numpy as np
 
 from pushrecovery.balance.readouts import omega0
-from pushrecovery.balance.support import balance_measures, convex_hull
+from pushrecovery.balance.support import balance_measures, convex_hull, polygon_edges
 from pushrecovery.body import anthropometry as A
 from pushrecovery.body import names
 from pushrecovery.body.character import Character
@@ -163,9 +163,11 @@ class RecoveryController(Controller):
         self.yaw = 0.0
         self._gains_sent = "unset"  # the first tick always sends the stance gains
         self._ds_key = None  # cache of the double-stance targets
+        self._static_targets = False
         self._ds_pel = None  # the double-stance pelvis target, sliding to the feet's midpoint
         self._bos_key = None  # cache of the support polygon
         self._bos = np.zeros((0, 2))
+        self._bos_edges = None
         self._ds_idx = np.concatenate([self.leg_idx["r"], self.leg_idx["l"]])
         self._ds_target = None
         self._cmd = Command(np.zeros(N_DOF), None, np.zeros(N_DOF), STANDING)
@@ -180,7 +182,7 @@ class RecoveryController(Controller):
     # -- readouts ----------------------------------------------------------------------
     def _feet(self, d):
         sd = d.sensordata
-        grounded, fz, sole, R = {}, {}, {}, {}
+        grounded, fz, sole = {}, {}, {}
         swing = self.sm.swing if self.traj is not None else None
         for k, s in enumerate(SIDES):
             if self.sensors.has_ground:
@@ -189,7 +191,6 @@ class RecoveryController(Controller):
             else:
                 found = f_z = 0.0
             fz[s] = max(float(f_z), 0.0)
-            R[s] = d.xmat[self.foot_body[s]].reshape(3, 3)
             sole[s] = sd[self.sensors.sole_pos[k]]
             if s == swing or found > 0.5:
                 grounded[s] = found > 0.5
@@ -199,7 +200,11 @@ class RecoveryController(Controller):
                 g = self.foot_geom[s]
                 low = d.geom_xpos[g][2] + float(np.min(self.corners_local @ d.geom_xmat[g][6:9]))
                 grounded[s] = low < 0.005
-        return grounded, fz, sole, R
+        return grounded, fz, sole
+
+    def _foot_yaw(self, d, side: str) -> float:
+        """Heading of a foot [rad] (0: facing +y)."""
+        return _yaw_of(d.xmat[self.foot_body[side]].reshape(3, 3))
 
     def _support(self, d, grounded) -> np.ndarray:
         """Convex hull of the grounded soles' corners (cached while the feet are still)."""
@@ -222,6 +227,7 @@ class RecoveryController(Controller):
                 Rg = d.geom_xmat[g].reshape(3, 3)
                 pts.append(c[None, :2] + (self.corners_local @ Rg.T)[:, :2])
         self._bos = convex_hull(np.concatenate(pts)) if pts else np.zeros((0, 2))
+        self._bos_edges = polygon_edges(self._bos) if len(self._bos) >= 3 else None
         self._bos_key = key
         return self._bos
 
@@ -326,15 +332,15 @@ class RecoveryController(Controller):
         cmd = self._cmd
         com = d.subtree_com[0].copy()
         vel = d.sensordata[self.sensors.com_vel].copy()
-        grounded, fz, sole, Rf = self._feet(d)
+        grounded, fz, sole = self._feet(d)
         if t == 0.0 or self.com_off0 is None:
             ankles = 0.5 * (d.xpos[self.foot_body["r"]][:2] + d.xpos[self.foot_body["l"]][:2])
             self.com_off0 = d.xpos[self.pelvis][:2] - com[:2]  # pelvis relative to CoM
             self.com_rel0 = com[:2] - ankles  # CoM relative to the ankles' midpoint
-            self.planted_yaw = {s: _yaw_of(Rf[s]) for s in SIDES}
+            self.planted_yaw = {s: self._foot_yaw(d, s) for s in SIDES}
             self.yaw = 0.5 * (self.planted_yaw["r"] + self.planted_yaw["l"])
         poly = self._support(d, grounded)
-        bm = balance_measures(poly, com, vel, self.omega0)
+        bm = balance_measures(poly, com, vel, self.omega0, self._bos_edges)
         fallen = com[2] < 0.75 * self.ch.com_height
         step_done = False
         if self.traj is not None:
@@ -362,7 +368,7 @@ class RecoveryController(Controller):
             # the swing foot has landed: it is planted at its heading, and the body takes
             # the feet's mean heading
             landed = self.last_swing
-            self.planted_yaw[landed] = _yaw_of(Rf[landed])
+            self.planted_yaw[landed] = self._foot_yaw(d, landed)
             self.planted_xy[landed] = d.xpos[self.foot_body[landed]][:2].copy()
             self.yaw = 0.5 * (self.planted_yaw["r"] + self.planted_yaw["l"])
         if (
@@ -381,6 +387,7 @@ class RecoveryController(Controller):
                 self._start_step(trail, False, t, d, com, vel, sole, closing=True)
 
         target = cmd.target
+        self._static_targets = False
         tau = cmd.tau_ff
         tau[:] = 0.0
         tau[self.upper_idx] = self.upper_gc.hinge_torques(d)
@@ -390,7 +397,7 @@ class RecoveryController(Controller):
         if state == FALLEN:
             target[:] = 0.0
         elif state == STANDING:
-            self._double_stance(d, sole, Rf, target, t)
+            self._double_stance(d, target)
             wsum = fz["r"] + fz["l"]
             w = {s: (fz[s] / wsum if wsum > 1e-6 else 0.5) for s in SIDES}
             # double support: the straight legs carry the weight on their knee stops, as
@@ -451,7 +458,7 @@ class RecoveryController(Controller):
             # the ankle follows the body (it cannot hold a falling body anyway: its torque
             # is limited by the foot's size) and is nudged toward the CoM target.
             pel_xy = ppos[:2] + self.k_pelvis * (com_des - com[:2])
-            self._stance_leg(st, pel_xy, d, Rf[st], target, self.reach_single, z_max=self.pelvis_z0)
+            self._stance_leg(st, pel_xy, d, target, self.reach_single, z_max=self.pelvis_z0)
             gc, idx = self.leg_gc[sw]
             tau[idx] += gc.hinge_torques(d)
             tau[self.leg_idx[st][:3]] += self._hip_reaction(d, sw, st)
@@ -476,7 +483,9 @@ class RecoveryController(Controller):
         # eq. 1's target velocity: finite difference of the targets between ticks (zero
         # on a change of state, when the targets jump), so the swing leg tracks its moving
         # target without the lag of a pure PD
-        if (
+        if self._static_targets and state == self._prev_state == STANDING:
+            self._target_vel[:] = 0.0  # cached double-stance targets: unchanged
+        elif (
             self._prev_target is not None
             and state == self._prev_state
             and self._prev_t is not None
@@ -547,7 +556,7 @@ class RecoveryController(Controller):
         a[2] = -self.sole_local[2]
         return a
 
-    def _stance_leg(self, side, pel_xy, d, R_foot, target, reach, z_max=None) -> None:
+    def _stance_leg(self, side, pel_xy, d, target, reach, z_max=None) -> None:
         """Reverse IK: the stance foot stays planted, the pelvis goes to ``pel_xy``, upright,
         as high as the leg allows (nearly straight) but not above ``z_max``."""
         Rp = _rz(self.yaw)
@@ -564,7 +573,7 @@ class RecoveryController(Controller):
         sol = leg_ik(self.geom, Rp.T @ (ankle - hip), Rp.T @ _rz(self.planted_yaw[side]), side)
         target[self.leg_idx[side]] = sol.as_array()
 
-    def _double_stance(self, d, sole, Rf, target, t: float = 0.0) -> None:
+    def _double_stance(self, d, target) -> None:
         # The pelvis target slides toward the feet's midpoint (time constant tau_ds) rather
         # than jumping there at touch-down: a jump of 20 cm saturated the ankles, tipped
         # the feet and re-triggered steps. Once it has arrived, the targets depend only on
@@ -577,18 +586,19 @@ class RecoveryController(Controller):
         if float(np.abs(gap).max()) > 1e-3:
             self._ds_pel = self._ds_pel + gap * min(1.0, self.ctrl_dt / self.tau_ds)
             self._ds_key = None
-            self._double_stance_solve(d, self._ds_pel, Rf, target)
+            self._double_stance_solve(d, self._ds_pel, target)
             return
         self._ds_pel = goal
         key = np.concatenate([d.xpos[self.foot_body["r"]][:2], d.xpos[self.foot_body["l"]][:2]])
         if self._ds_key is not None and np.abs(key - self._ds_key).max() < 1e-3:
             target[self._ds_idx] = self._ds_target
+            self._static_targets = True
             return
-        self._double_stance_solve(d, goal, Rf, target)
+        self._double_stance_solve(d, goal, target)
         self._ds_key = key
         self._ds_target = target[self._ds_idx].copy()
 
-    def _double_stance_solve(self, d, pel, Rf, target) -> None:
+    def _double_stance_solve(self, d, pel, target) -> None:
         # one pelvis height for both legs: the lower of the two legs' reach
         Rp = _rz(self.yaw)
         z = self.pelvis_z0
@@ -597,4 +607,4 @@ class RecoveryController(Controller):
             rel = ankle[:2] - (pel + (Rp @ self.hip_off[s])[:2])
             z = min(z, ankle[2] + math.sqrt(max(self.reach_double**2 - float(rel @ rel), 0.25 * self.reach_double**2)))
         for s in SIDES:
-            self._stance_leg(s, pel, d, Rf[s], target, self.reach_double, z_max=z)
+            self._stance_leg(s, pel, d, target, self.reach_double, z_max=z)
