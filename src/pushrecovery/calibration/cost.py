@@ -1,0 +1,303 @@
+"""The model-stage calibration cost: how far simulated trials are from the measured ones.
+
+Each trial is simulated with the candidate parameters (its subject's body and its push,
+:func:`pushrecovery.data.scenario.trial_scenario`) and compared with what was measured.
+The cost of one trial is the sum of
+
+* ``w_step`` if the simulation stepped and the person did not, or the other way round
+  (a simulation "stepped" when its controller took at least one step);
+* ``w_displacement`` × |simulated − measured| final horizontal CoM displacement [m],
+  counted only where the person or the simulation stepped (without a step both stay
+  within a few centimetres and the error says nothing);
+* ``w_speed`` × |simulated − measured| peak horizontal CoM speed [m/s];
+* ``w_fall`` if the simulation fell (or diverged) on a trial the person recovered from.
+  The trial table records no falls: every measured trial counts as recovered.
+
+The cost over a set of trials is the **mean** of the trial costs, so that it does not
+grow with the number of trials. The simulation is deterministic: the same parameters and
+trials give the same cost bit for bit, whichever evaluator runs the simulations.
+
+Evaluators decide where the (particle, trial) simulations run:
+
+* :class:`LocalEvaluator` — in this process (``workers=1``) or a pool of forked worker
+  processes (kept open between calls; close it, or use it as a context manager);
+* :class:`DaskEvaluator` — on a ``dask.distributed`` cluster (``client.map``), given a
+  scheduler address or a :class:`distributed.Client`.
+
+Both run :func:`simulate_task`, a module-level function, so that dask workers can import
+it; both return the results in task order, and the costs are combined here, in the
+calling process, in the same order.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing as mp
+import os
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+
+from pushrecovery.data.trials import Trial
+from pushrecovery.errors import PushRecoveryError
+from pushrecovery.params import ModelParams, bounds_of
+
+FAILED_OUTCOMES = ("fell", "diverged")
+
+
+@dataclass(frozen=True)
+class CostWeights:
+    """Weights of the model-stage cost terms (per trial; the cost is their mean).
+
+    Attributes:
+        w_step: cost of one step / no-step mismatch [-].
+        w_displacement: cost per metre of final CoM displacement error, over the trials
+            where the person or the simulation stepped [1/m].
+        w_speed: cost per m/s of peak horizontal CoM speed error [s/m].
+        w_fall: penalty for a simulated fall (or divergence) of a trial the person
+            recovered from [-]; large, so that no error elsewhere pays for a fall.
+    """
+
+    w_step: float = 1.0
+    w_displacement: float = 1.0
+    w_speed: float = 1.0
+    w_fall: float = 10.0
+
+    def __post_init__(self) -> None:
+        for name in ("w_step", "w_displacement", "w_speed", "w_fall"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
+                raise PushRecoveryError(f"cost weight {name} = {v!r}: must be a finite number >= 0")
+
+
+# ---------------------------------------------------------------- one simulation
+
+_CHARACTERS: dict = {}
+
+
+def simulate_task(task: tuple) -> dict:
+    """Simulate one ``(trial, params, sim)`` task; return its outcome (runs in a worker).
+
+    Returns a dict with ``outcome`` (``stood``/``stepped``/``fell``/``diverged``),
+    ``stepped`` (bool: at least one step), ``displacement`` (final horizontal CoM
+    displacement [m]) and ``peak_speed`` (peak horizontal CoM speed [m/s]). Characters
+    are compiled once per body and process (the controller sets everything that depends
+    on the parameters, foot friction included, on every run).
+    """
+    from pushrecovery.api import simulate
+    from pushrecovery.body.character import make_character
+    from pushrecovery.data.scenario import trial_scenario
+
+    trial, params, sim = task
+    scen = trial_scenario(trial, sim=sim, params=params)
+    key = (scen.body, scen.physics)
+    ch = _CHARACTERS.get(key)
+    if ch is None:
+        ch = _CHARACTERS[key] = make_character(scen.body, scen.physics)
+    s = simulate(scen, character=ch).summary
+    return {
+        "outcome": s["outcome"],
+        "stepped": bool(s["n_steps"] > 0),
+        "displacement": float(s["final_com_displacement_m"]),
+        "peak_speed": float(s["peak_com_speed_m_s"]),
+    }
+
+
+def trial_error(trial: Trial, outcome: dict, weights: CostWeights | None = None) -> float:
+    """Cost of one simulated trial against its measurement (see the module docstring)."""
+    w = weights or CostWeights()
+    cost = 0.0
+    if outcome["stepped"] != trial.stepped:
+        cost += w.w_step
+    if trial.stepped or outcome["stepped"]:
+        e = abs(outcome["displacement"] - trial.final_displacement)
+        cost += w.w_displacement * (e if math.isfinite(e) else 0.0)
+    e = abs(outcome["peak_speed"] - trial.max_speed)
+    cost += w.w_speed * (e if math.isfinite(e) else 0.0)
+    if outcome["outcome"] in FAILED_OUTCOMES:
+        cost += w.w_fall
+    return float(cost)
+
+
+def combine(trials: Sequence[Trial], outcomes: Sequence[dict], weights: CostWeights | None = None) -> float:
+    """Mean trial cost of ``outcomes`` (one per trial, same order)."""
+    if not trials:
+        raise PushRecoveryError("the calibration cost needs at least one trial")
+    errs = [trial_error(t, o, weights) for t, o in zip(trials, outcomes, strict=True)]
+    return float(sum(errs) / len(errs))
+
+
+# ---------------------------------------------------------------- evaluators
+
+
+class LocalEvaluator:
+    """Runs simulation tasks here (``workers=1``) or on a pool of forked processes.
+
+    The pool is created on first use and kept until :meth:`close` (or the end of a
+    ``with`` block), so that each worker compiles a body's model once per run.
+    """
+
+    def __init__(self, workers: int = 1) -> None:
+        if not isinstance(workers, int) or workers < 1:
+            raise PushRecoveryError(f"workers = {workers!r}: must be an integer >= 1")
+        self.workers = workers
+        self._pool: ProcessPoolExecutor | None = None
+
+    def map(self, fn: Callable, tasks: Sequence) -> list:
+        """``[fn(t) for t in tasks]``, in task order."""
+        tasks = list(tasks)
+        if self.workers == 1 or len(tasks) <= 1:
+            return [fn(t) for t in tasks]
+        if self._pool is None:
+            ctx = mp.get_context("fork") if os.name == "posix" else mp.get_context()
+            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx)
+        return list(self._pool.map(fn, tasks))
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+    def __enter__(self) -> LocalEvaluator:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        return f"LocalEvaluator(workers={self.workers})"
+
+
+class DaskEvaluator:
+    """Runs simulation tasks on a ``dask.distributed`` cluster.
+
+    Args:
+        client: a :class:`distributed.Client`, or a scheduler address
+            (``"tcp://host:8786"``) to connect to; a client made here is closed by
+            :meth:`close`, a given one is left open.
+
+    The workers must be able to import :mod:`pushrecovery` (the same version).
+    """
+
+    def __init__(self, client) -> None:
+        from distributed import Client
+
+        if isinstance(client, Client):
+            self.client, self._owned = client, False
+        elif isinstance(client, str):
+            self.client, self._owned = Client(client), True
+        else:
+            raise PushRecoveryError(f"DaskEvaluator needs a distributed.Client or a scheduler address, got {client!r}")
+
+    def map(self, fn: Callable, tasks: Sequence) -> list:
+        """``[fn(t) for t in tasks]`` on the cluster, in task order."""
+        tasks = list(tasks)
+        if not tasks:
+            return []
+        futures = self.client.map(fn, tasks, pure=False)
+        return self.client.gather(futures)
+
+    def close(self) -> None:
+        if self._owned:
+            self.client.close()
+
+    def __enter__(self) -> DaskEvaluator:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        return f"DaskEvaluator({self.client!r})"
+
+
+# ---------------------------------------------------------------- costs
+
+
+def _sim_config(sim):
+    from pushrecovery.sim.config import SimConfig
+
+    return sim if sim is not None else SimConfig()
+
+
+def trial_cost(
+    params: ModelParams,
+    trials: Sequence[Trial],
+    *,
+    weights: CostWeights | None = None,
+    sim=None,
+    evaluator: LocalEvaluator | DaskEvaluator | None = None,
+) -> float:
+    """Model-stage cost of one parameter set over ``trials`` (mean trial cost).
+
+    ``sim`` (:class:`~pushrecovery.sim.config.SimConfig`) defaults to the package's;
+    ``evaluator`` defaults to running the trials here, one after the other.
+    """
+    sim = _sim_config(sim)
+    ev = evaluator or LocalEvaluator(1)
+    outcomes = ev.map(simulate_task, [(t, params, sim) for t in trials])
+    return combine(trials, outcomes, weights)
+
+
+def vector_params(x: np.ndarray, names: tuple[str, ...], base_params: ModelParams) -> ModelParams:
+    """``base_params`` with ``names`` set from ``x``, clipped to their bounds (rounding)."""
+    lo, hi = bounds_of(names)
+    return base_params.from_vector(np.clip(np.asarray(x, float), lo, hi), names)
+
+
+def particle_outcomes(
+    X: np.ndarray,
+    names: tuple[str, ...],
+    base_params: ModelParams,
+    trials: Sequence[Trial],
+    evaluator: LocalEvaluator | DaskEvaluator,
+    sim=None,
+) -> list[list[dict]]:
+    """Simulated outcomes, ``[particle][trial]``, of every particle (row of ``X``)."""
+    X = np.atleast_2d(np.asarray(X, float))
+    names = tuple(names)
+    if X.shape[1] != len(names):
+        raise PushRecoveryError(f"particle positions have {X.shape[1]} columns for {len(names)} parameter names")
+    if not trials:
+        raise PushRecoveryError("the calibration cost needs at least one trial")
+    sim = _sim_config(sim)
+    params = [vector_params(x, names, base_params) for x in X]
+    tasks = [(t, p, sim) for p in params for t in trials]
+    flat = evaluator.map(simulate_task, tasks)
+    n = len(trials)
+    return [flat[i * n : (i + 1) * n] for i in range(len(params))]
+
+
+def particle_costs(
+    X: np.ndarray,
+    names: tuple[str, ...],
+    base_params: ModelParams,
+    trials: Sequence[Trial],
+    evaluator: LocalEvaluator | DaskEvaluator,
+    *,
+    weights: CostWeights | None = None,
+    sim=None,
+) -> np.ndarray:
+    """Cost of each particle: ``X`` is (n_particles, n_dims) in the order of ``names``.
+
+    All (particle × trial) simulations go to ``evaluator`` at once; returns
+    (n_particles,) floats.
+    """
+    outs = particle_outcomes(X, names, base_params, trials, evaluator, sim)
+    return np.array([combine(trials, o, weights) for o in outs], float)
+
+
+__all__ = [
+    "CostWeights",
+    "DaskEvaluator",
+    "LocalEvaluator",
+    "combine",
+    "particle_costs",
+    "particle_outcomes",
+    "simulate_task",
+    "trial_cost",
+    "trial_error",
+    "vector_params",
+]
