@@ -1,0 +1,487 @@
+"""Calibrate model parameters on measured trials: PSO (the reference's) or CMA-ES.
+
+:func:`calibrate` minimises :func:`pushrecovery.calibration.cost.particle_costs` over the
+named parameters, the others keeping the values of ``base_params``.
+
+PSO
+---
+pyswarms' ``GlobalBestPSO`` with the reference's options (c1 = c2 = 0.4, w = 0.9; star
+topology, periodic boundary handling, unclamped velocities), bounds from
+:func:`pushrecovery.params.bounds_of` (or ``bounds``), initial positions uniform in the
+bounds from ``numpy.random.default_rng(seed)``. The optimizer is driven one iteration at
+a time through its own backend (``compute_pbest``, ``Star.compute_gbest``,
+``compute_velocity``, ``compute_position``), in the order of ``GlobalBestPSO.optimize``.
+Calling ``optimize(f, iters=1)`` in a loop would not do: every call resets the personal
+best costs to infinity, so the swarm would forget its personal bests between iterations.
+
+After every iteration a checkpoint (JSON: positions, velocities, personal and global
+bests, cost history, iteration count, RNG state and a fingerprint of the problem) is
+written atomically (temporary file, then ``os.replace``); ``resume=True`` continues from
+an existing checkpoint, refusing one written for another problem.
+
+Determinism. pyswarms draws its random numbers from numpy's *global* legacy RNG
+(``np.random.uniform`` for r1 and r2 in ``compute_velocity``, ``np.random.random_sample``
+for the initial velocities). The calibration keeps its own ``RandomState(seed)`` state
+and swaps it into the global RNG only while pyswarms code runs, then takes the advanced
+state back and restores the caller's: nothing else (the simulations, other code in the
+process) can shift the sequence, and the caller's global RNG is left as it was. That
+state goes into every checkpoint, so a run stopped after k iterations and resumed ends
+exactly as an uninterrupted run with the same seed (the cost is deterministic).
+
+Logging. pyswarms configures the root logger whenever one of its objects is created,
+with a file handler writing ``report.log`` into the current folder. Its objects are only
+created here with ``$LOG_CFG`` pointing to a temporary, incremental (no-op) logging
+configuration, so that no file is written and the application's logging is untouched;
+pyswarms' messages go to its module loggers (``pyswarms.*``) like any library's.
+
+CMA-ES
+------
+``cma.CMAEvolutionStrategy`` ask/tell in coordinates scaled to [0, 1] per parameter
+(bounds [0, 1], start at ``base_params``, ``sigma0`` 0.3 unless ``options`` gives
+another), population ``n_particles``: the same budget as the PSO per iteration.
+``CMAOptions(seed=seed + 1)`` (cma reads a seed of 0 as "from the clock"); cma also draws
+from numpy's global RNG, which is handled as for PSO. The checkpoint is a pickle of the
+strategy object with the RNG state and the history (load only your own files).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import pickle
+import tempfile
+from collections.abc import Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from pushrecovery.calibration.cost import CostWeights, LocalEvaluator, particle_costs, vector_params
+from pushrecovery.data.trials import Trial
+from pushrecovery.errors import PushRecoveryError
+from pushrecovery.params import BOUNDS, ModelParams, bounds_of, default_params
+
+#: PSO options of the reference implementation (PySwarms GlobalBestPSO).
+REFERENCE_PSO_OPTIONS = {"c1": 0.4, "c2": 0.4, "w": 0.9}
+CMA_SIGMA0 = 0.3  #: initial CMA-ES step size, in bound-scaled [0, 1] coordinates
+OPTIMIZERS = ("pso", "cma")
+_PSO_FORMAT = "pushrecovery-calibration-pso/1"
+_CMA_FORMAT = "pushrecovery-calibration-cma/1"
+
+
+@dataclass(frozen=True)
+class CalibrationResult:
+    """Outcome of :func:`calibrate`.
+
+    Attributes:
+        params: the best parameter set found (``base_params`` with ``names`` replaced).
+        cost: its cost.
+        history: best cost so far after each iteration (length = iterations run).
+        names: the calibrated parameters, in vector order.
+        vector: the best values of ``names``.
+        optimizer: ``"pso"`` or ``"cma"``.
+    """
+
+    params: ModelParams
+    cost: float
+    history: tuple[float, ...]
+    names: tuple[str, ...]
+    vector: tuple[float, ...] = ()
+    optimizer: str = "pso"
+
+    @property
+    def iterations(self) -> int:
+        return len(self.history)
+
+
+# ---------------------------------------------------------------- helpers
+
+
+class _GlobalRNG:
+    """A private legacy-RNG state, swapped into ``numpy.random`` inside ``with``."""
+
+    def __init__(self, seed: int | None = None, state: tuple | None = None) -> None:
+        self.state = state if state is not None else np.random.RandomState(seed).get_state()
+
+    def __enter__(self) -> _GlobalRNG:
+        self._saved = np.random.get_state()
+        np.random.set_state(self.state)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.state = np.random.get_state()
+        np.random.set_state(self._saved)
+
+    def to_json(self) -> dict:
+        name, keys, pos, has_gauss, cached = self.state
+        return {
+            "name": name,
+            "keys": [int(k) for k in keys],
+            "pos": int(pos),
+            "has_gauss": int(has_gauss),
+            "cached": cached,
+        }
+
+    @classmethod
+    def from_json(cls, d: dict) -> _GlobalRNG:
+        keys = np.array(d["keys"], dtype=np.uint32)
+        return cls(state=(d["name"], keys, int(d["pos"]), int(d["has_gauss"]), float(d["cached"])))
+
+
+@contextmanager
+def _pyswarms_logging():
+    """Create pyswarms objects without it configuring logging (no ``report.log``)."""
+    fd, cfg = tempfile.mkstemp(prefix="pushrecovery-pyswarms-log-", suffix=".yml")
+    with os.fdopen(fd, "w") as fh:
+        fh.write("version: 1\nincremental: true\n")
+    old = os.environ.get("LOG_CFG")
+    os.environ["LOG_CFG"] = cfg
+    try:
+        yield
+    finally:
+        if old is None:
+            os.environ.pop("LOG_CFG", None)
+        else:
+            os.environ["LOG_CFG"] = old
+        os.unlink(cfg)
+
+
+def _atomic_write(path: Path, data: bytes) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".partial", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _fingerprint(**parts) -> str:
+    """A hash of everything that defines the optimisation problem and run."""
+    text = json.dumps({k: repr(v) for k, v in sorted(parts.items())}, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _check_bounds(names: tuple[str, ...], bounds) -> tuple[np.ndarray, np.ndarray]:
+    if not names:
+        raise PushRecoveryError("calibrate: give at least one parameter name")
+    unknown = [n for n in names if n not in BOUNDS]
+    if unknown:
+        raise PushRecoveryError(f"calibrate: unknown parameter(s) {', '.join(unknown)}; known: {', '.join(BOUNDS)}")
+    if len(set(names)) != len(names):
+        raise PushRecoveryError(f"calibrate: parameter names repeat: {', '.join(names)}")
+    glo, ghi = bounds_of(names)
+    if bounds is None:
+        return glo, ghi
+    lo, hi = (np.array(b, float).reshape(len(names)) for b in bounds)
+    for n, a, b, ga, gb in zip(names, lo, hi, glo, ghi, strict=True):
+        if not (math.isfinite(a) and math.isfinite(b) and ga <= a < b <= gb):
+            raise PushRecoveryError(
+                f"calibrate: bounds of {n} [{a:g}, {b:g}] must be increasing and within [{ga:g}, {gb:g}]"
+            )
+    return lo, hi
+
+
+def _result(x, cost, history, names, base_params, optimizer) -> CalibrationResult:
+    x = np.asarray(x, float)
+    return CalibrationResult(
+        params=vector_params(x, names, base_params),
+        cost=float(cost),
+        history=tuple(float(h) for h in history),
+        names=tuple(names),
+        vector=tuple(float(v) for v in x),
+        optimizer=optimizer,
+    )
+
+
+# ---------------------------------------------------------------- calibrate
+
+
+def calibrate(
+    trials: Sequence[Trial],
+    names: Sequence[str],
+    base_params: ModelParams | None = None,
+    n_particles: int = 20,
+    iters: int = 50,
+    seed: int = 0,
+    evaluator=None,
+    checkpoint: str | Path | None = None,
+    resume: bool = True,
+    optimizer: str = "pso",
+    options: dict | None = None,
+    progress: bool = False,
+    *,
+    bounds: tuple[Sequence[float], Sequence[float]] | None = None,
+    weights: CostWeights | None = None,
+    sim=None,
+) -> CalibrationResult:
+    """Calibrate ``names`` on ``trials``; see the module docstring.
+
+    Args:
+        trials: the measured trials the cost compares with.
+        names: the parameters to calibrate (fields of :class:`ModelParams`).
+        base_params: values of all other parameters (default: the package defaults).
+        n_particles: PSO swarm size / CMA-ES population (evaluations per iteration).
+        iters: total number of iterations (a resumed run counts those already done).
+        seed: seeds the initial positions and the optimizer's random numbers.
+        evaluator: :class:`~pushrecovery.calibration.cost.LocalEvaluator` (default, one
+            process) or :class:`~pushrecovery.calibration.cost.DaskEvaluator`.
+        checkpoint: file written after every iteration (JSON for PSO, pickle for CMA-ES).
+        resume: continue from ``checkpoint`` if it exists (it must be of the same
+            problem: trials, names, bounds, seed, swarm size, options, weights, sim);
+            ``False`` starts afresh and overwrites it.
+        optimizer: ``"pso"`` or ``"cma"``.
+        options: PSO options (``c1``, ``c2``, ``w``) over :data:`REFERENCE_PSO_OPTIONS`;
+            for CMA-ES ``sigma0`` and any ``cma.CMAOptions`` key.
+        progress: show a progress bar (tqdm) over the iterations.
+        bounds: ``(lower, upper)`` search bounds, within :data:`pushrecovery.params.BOUNDS`
+            (default :func:`pushrecovery.params.bounds_of`).
+        weights: cost weights (default :class:`~pushrecovery.calibration.cost.CostWeights`).
+        sim: :class:`~pushrecovery.sim.config.SimConfig` of the trial simulations.
+    """
+    from pushrecovery.sim.config import SimConfig
+
+    names = tuple(names)
+    lo, hi = _check_bounds(names, bounds)
+    if optimizer not in OPTIMIZERS:
+        raise PushRecoveryError(f"calibrate: optimizer {optimizer!r} is not one of {', '.join(OPTIMIZERS)}")
+    min_particles = 2 if optimizer == "cma" else 1
+    if not isinstance(n_particles, int) or n_particles < min_particles:
+        raise PushRecoveryError(f"calibrate: n_particles = {n_particles!r}: must be an integer >= {min_particles}")
+    if not isinstance(iters, int) or iters < 1:
+        raise PushRecoveryError(f"calibrate: iters = {iters!r}: must be an integer >= 1")
+    if not isinstance(seed, int) or seed < 0:
+        raise PushRecoveryError(f"calibrate: seed = {seed!r}: must be an integer >= 0")
+    trials = list(trials)
+    if not trials:
+        raise PushRecoveryError("calibrate: no trials to calibrate on")
+    base_params = base_params or default_params()
+    weights = weights or CostWeights()
+    sim = sim if sim is not None else SimConfig()
+    evaluator = evaluator or LocalEvaluator(1)
+    options = dict(options or {})
+    fingerprint = _fingerprint(
+        optimizer=optimizer,
+        names=names,
+        lo=lo.tolist(),
+        hi=hi.tolist(),
+        n_particles=n_particles,
+        seed=seed,
+        options=sorted(options.items()),
+        trials=trials,
+        base_params=base_params,
+        weights=weights,
+        sim=sim,
+    )
+    ckpt = Path(checkpoint) if checkpoint is not None else None
+    state = None
+    if ckpt is not None and resume and ckpt.exists():
+        state = _load_checkpoint(ckpt, optimizer, fingerprint)
+        if state["iteration"] > iters:
+            raise PushRecoveryError(
+                f"checkpoint {ckpt} has already run {state['iteration']} iterations, more than iters = {iters}"
+            )
+
+    def cost(X: np.ndarray) -> np.ndarray:
+        return particle_costs(X, names, base_params, trials, evaluator, weights=weights, sim=sim)
+
+    run = _run_pso if optimizer == "pso" else _run_cma
+    x, best, history = run(
+        cost, lo, hi, n_particles, iters, seed, options, base_params, names, ckpt, fingerprint, state, progress
+    )
+    return _result(x, best, history, names, base_params, optimizer)
+
+
+def _load_checkpoint(path: Path, optimizer: str, fingerprint: str) -> dict:
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise PushRecoveryError(f"cannot read checkpoint {path}: {exc.strerror or exc}") from None
+    try:
+        state = json.loads(raw) if optimizer == "pso" else pickle.loads(raw)
+    except Exception as exc:
+        kind = "JSON" if optimizer == "pso" else "pickle"
+        raise PushRecoveryError(f"checkpoint {path} is not a {optimizer} checkpoint ({kind}: {exc})") from None
+    fmt = _PSO_FORMAT if optimizer == "pso" else _CMA_FORMAT
+    if not isinstance(state, dict) or state.get("format") != fmt:
+        raise PushRecoveryError(f"checkpoint {path} is not a {optimizer} calibration checkpoint")
+    if state.get("fingerprint") != fingerprint:
+        raise PushRecoveryError(
+            f"checkpoint {path} belongs to another calibration (trials, parameters, bounds, seed, swarm size, "
+            "options, weights or simulation settings differ): remove it, pass resume=False or use another file"
+        )
+    return state
+
+
+def _bar(progress: bool, start: int, iters: int, desc: str):
+    if not progress:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=iters, initial=start, desc=desc, unit="iter")
+
+
+# ---------------------------------------------------------------- PSO
+
+
+def _run_pso(cost, lo, hi, n_particles, iters, seed, options, base_params, names, ckpt, fingerprint, state, progress):
+    opts = {**REFERENCE_PSO_OPTIONS, **options}
+    unknown = set(opts) - set(REFERENCE_PSO_OPTIONS)
+    if unknown:
+        raise PushRecoveryError(f"calibrate: unknown PSO option(s) {', '.join(sorted(unknown))} (known: c1, c2, w)")
+    dims = len(names)
+    with _pyswarms_logging():
+        from pyswarms.backend.operators import compute_pbest
+        from pyswarms.single.global_best import GlobalBestPSO
+
+        if state is None:
+            rng = _GlobalRNG(seed)
+            x0 = lo + np.random.default_rng(seed).random((n_particles, dims)) * (hi - lo)
+            with rng:  # the initial velocities come from np.random
+                pso = GlobalBestPSO(n_particles, dims, options=opts, bounds=(lo, hi), init_pos=x0)
+            swarm = pso.swarm
+            swarm.pbest_cost = np.full(n_particles, np.inf)
+            start, history = 0, []
+        else:
+            with _GlobalRNG(seed):  # construction draws velocities; they are replaced below
+                pso = GlobalBestPSO(
+                    n_particles, dims, options=opts, bounds=(lo, hi), init_pos=np.array(state["position"])
+                )
+            swarm = pso.swarm
+            swarm.position = np.array(state["position"], float)
+            swarm.velocity = np.array(state["velocity"], float)
+            swarm.pbest_pos = np.array(state["pbest_pos"], float)
+            swarm.pbest_cost = np.array(state["pbest_cost"], float)
+            swarm.best_pos = np.array(state["best_pos"], float)
+            swarm.best_cost = float(state["best_cost"])
+            rng = _GlobalRNG.from_json(state["rng"])
+            start, history = int(state["iteration"]), list(state["history"])
+    bar = _bar(progress, start, iters, "calibrate (pso)")
+    try:
+        for i in range(start, iters):
+            # the body of GlobalBestPSO.optimize, one iteration
+            swarm.current_cost = np.asarray(cost(swarm.position), float)
+            swarm.pbest_pos, swarm.pbest_cost = compute_pbest(swarm)
+            swarm.best_pos, swarm.best_cost = pso.top.compute_gbest(swarm)
+            swarm.best_pos = np.array(swarm.best_pos, float)
+            history.append(float(swarm.best_cost))
+            swarm.options = pso.oh(pso.options, iternow=i, itermax=iters)
+            with rng:
+                swarm.velocity = pso.top.compute_velocity(swarm, pso.velocity_clamp, pso.vh, pso.bounds)
+                swarm.position = pso.top.compute_position(swarm, pso.bounds, pso.bh)
+            if ckpt is not None:
+                doc = {
+                    "format": _PSO_FORMAT,
+                    "fingerprint": fingerprint,
+                    "names": list(names),
+                    "iteration": i + 1,
+                    "position": swarm.position.tolist(),
+                    "velocity": swarm.velocity.tolist(),
+                    "pbest_pos": swarm.pbest_pos.tolist(),
+                    "pbest_cost": swarm.pbest_cost.tolist(),
+                    "best_pos": swarm.best_pos.tolist(),
+                    "best_cost": float(swarm.best_cost),
+                    "history": history,
+                    "rng": rng.to_json(),
+                }
+                _atomic_write(ckpt, (json.dumps(doc) + "\n").encode())
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix(best=f"{swarm.best_cost:.4g}")
+    finally:
+        if bar is not None:
+            bar.close()
+    return swarm.best_pos, float(swarm.best_cost), history
+
+
+# ---------------------------------------------------------------- CMA-ES
+
+
+def _run_cma(cost, lo, hi, n_particles, iters, seed, options, base_params, names, ckpt, fingerprint, state, progress):
+    import cma
+
+    span = hi - lo
+    if state is None:
+        opts = dict(options)
+        sigma0 = float(opts.pop("sigma0", CMA_SIGMA0))
+        copts = cma.CMAOptions()
+        copts.set({"verbose": -9, "verb_disp": 0, "verb_log": 0, "verb_time": False})
+        copts.set(opts)
+        copts.set({"seed": seed + 1, "bounds": [[0.0] * len(names), [1.0] * len(names)], "popsize": n_particles})
+        z0 = np.clip((base_params.as_vector(names) - lo) / span, 0.0, 1.0)
+        rng = _GlobalRNG(seed)
+        with rng:  # cma seeds and draws from np.random
+            es = cma.CMAEvolutionStrategy(z0.tolist(), sigma0, copts)
+        start, history, best_x, best = 0, [], None, math.inf
+    else:
+        es, rng = state["es"], _GlobalRNG(state=state["rng"])
+        start, history = int(state["iteration"]), list(state["history"])
+        best_x, best = np.array(state["best_x"], float), float(state["best_cost"])
+    bar = _bar(progress, start, iters, "calibrate (cma)")
+    try:
+        for i in range(start, iters):
+            with rng:
+                Z = np.clip(np.array(es.ask(), float), 0.0, 1.0)
+            X = lo + Z * span
+            c = np.asarray(cost(X), float)
+            with rng:
+                es.tell(list(Z), c.tolist())
+            k = int(np.argmin(c))
+            if c[k] < best:
+                best, best_x = float(c[k]), X[k].copy()
+            history.append(best)
+            if ckpt is not None:
+                doc = {
+                    "format": _CMA_FORMAT,
+                    "fingerprint": fingerprint,
+                    "names": list(names),
+                    "iteration": i + 1,
+                    "es": es,
+                    "rng": rng.state,
+                    "best_x": best_x.tolist(),
+                    "best_cost": best,
+                    "history": history,
+                }
+                _atomic_write(ckpt, pickle.dumps(doc))
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix(best=f"{best:.4g}")
+    finally:
+        if bar is not None:
+            bar.close()
+    return best_x, best, history
+
+
+# ---------------------------------------------------------------- outputs
+
+
+def write_history_plot(result: CalibrationResult, png: str | Path) -> Path:
+    """Best cost against iteration, as a PNG (matplotlib, Agg canvas)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(6.0, 4.0), dpi=100)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    it = np.arange(1, len(result.history) + 1)
+    ax.plot(it, result.history, marker="o", ms=3)
+    ax.set_xlabel("iteration")
+    ax.set_ylabel("best cost")
+    ax.set_title(f"calibration ({result.optimizer}): {', '.join(result.names)}")
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    png = Path(png)
+    png.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(png)
+    return png
+
+
+__all__ = ["CalibrationResult", "REFERENCE_PSO_OPTIONS", "calibrate", "write_history_plot"]

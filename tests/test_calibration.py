@@ -1,0 +1,192 @@
+"""Calibration: cost, PSO parameter recovery, checkpoint/resume, dask evaluation, CMA-ES.
+
+The "measured" trials are simulated with known parameters, so that the calibration has
+an exact answer; simulations are short (2.5 s, push at 1 s) to keep the file fast.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import json
+import math
+import pickle
+
+import numpy as np
+import pytest
+
+from pushrecovery import SimConfig
+from pushrecovery.calibration import (
+    CostWeights,
+    DaskEvaluator,
+    LocalEvaluator,
+    calibrate,
+    particle_costs,
+    simulate_task,
+    trial_cost,
+    write_history_plot,
+)
+from pushrecovery.calibration.cost import trial_error
+from pushrecovery.data.trials import Trial
+from pushrecovery.errors import PushRecoveryError
+from pushrecovery.params import ModelParams
+
+SIM = SimConfig(duration=2.5)
+KNOWN = ModelParams(a_PUSH=1.3, a_VEL=60.0)
+NAMES = ("a_PUSH", "a_VEL")
+BOUNDS = ((0.8, 20.0), (2.2, 140.0))  # the known values are off the centre (1.5, 80)
+SEED, N_PARTICLES, ITERS = 2, 6, 3
+
+
+def synthetic_trial() -> Trial:
+    return Trial("S", 0, "PM90_1", "M", 90.0, 70.0, 1.75, False, 20.0, 70.0, 0.6, None, 0.8, 0.3, 0.0, 0.1, 0)
+
+
+def measured(trial: Trial, params: ModelParams) -> Trial:
+    """``trial`` with its outcome fields replaced by the simulator's for ``params``."""
+    o = simulate_task((trial, params, SIM))
+    return dataclasses.replace(
+        trial,
+        stepped=o["stepped"],
+        step_onset=1.5 if o["stepped"] else None,
+        crossover=-1 if o["stepped"] else 0,
+        max_speed=o["peak_speed"],
+        final_x=0.0,
+        final_y=o["displacement"],
+    )
+
+
+@pytest.fixture(scope="module")
+def trials() -> list[Trial]:
+    base = synthetic_trial()
+    out = [measured(dataclasses.replace(base, impulse=i, peak_force=f), KNOWN) for i, f in ((20.0, 70.0), (30.0, 90.0))]
+    assert [t.stepped for t in out] == [False, True]  # one ankle-strategy trial, one stepping trial
+    return out
+
+
+@pytest.fixture(scope="module")
+def runs(trials, tmp_path_factory):
+    """An uninterrupted PSO run, and one stopped after 1 iteration then resumed (in a
+    scratch working folder, to see that pyswarms leaves no report.log)."""
+    folder = tmp_path_factory.mktemp("calibration")
+    kw = dict(n_particles=N_PARTICLES, seed=SEED, bounds=BOUNDS, sim=SIM)
+    np.random.seed(12345)
+    caller_rng = np.random.get_state()
+    with contextlib.chdir(folder), LocalEvaluator(2) as ev:
+        full = calibrate(trials, NAMES, ModelParams(), iters=ITERS, evaluator=ev, checkpoint=folder / "full.json", **kw)
+        first = calibrate(trials, NAMES, ModelParams(), iters=1, evaluator=ev, checkpoint=folder / "part.json", **kw)
+        ckpt_1 = json.loads((folder / "part.json").read_text())
+        resumed = calibrate(
+            trials, NAMES, ModelParams(), iters=ITERS, evaluator=ev, checkpoint=folder / "part.json", **kw
+        )
+    after = np.random.get_state()
+    return {
+        "folder": folder,
+        "full": full,
+        "first": first,
+        "ckpt_1": ckpt_1,
+        "resumed": resumed,
+        "caller_rng_kept": all(np.array_equal(a, b) for a, b in zip(caller_rng, after, strict=True)),
+        "kw": kw,
+    }
+
+
+def test_cost_terms(trials):
+    w = CostWeights(w_step=2.0, w_displacement=3.0, w_speed=5.0, w_fall=100.0)
+    stood, stepped = trials
+    same = {
+        "outcome": "stood",
+        "stepped": False,
+        "displacement": stood.final_displacement,
+        "peak_speed": stood.max_speed,
+    }
+    assert trial_error(stood, same, w) == 0.0
+    # a step where the person stood: mismatch + displacement (now counted) + speed
+    o = {"outcome": "stepped", "stepped": True, "displacement": stood.final_displacement + 0.1, "peak_speed": 0.0}
+    assert trial_error(stood, o, w) == pytest.approx(2.0 + 3.0 * 0.1 + 5.0 * stood.max_speed)
+    o = {
+        "outcome": "fell",
+        "stepped": True,
+        "displacement": stepped.final_displacement,
+        "peak_speed": stepped.max_speed,
+    }
+    assert trial_error(stepped, o, w) == 100.0
+    assert trial_cost(KNOWN, trials, sim=SIM) == 0.0  # the known parameters reproduce the "measurements"
+    with pytest.raises(PushRecoveryError, match="cost weight w_fall"):
+        CostWeights(w_fall=-1.0)
+
+
+def test_pso_recovers_known_parameters(runs):
+    full, first = runs["full"], runs["first"]
+    assert full.names == NAMES and len(full.history) == ITERS
+    assert list(full.history) == sorted(full.history, reverse=True)  # best so far
+    assert full.cost == full.history[-1] < first.cost == full.history[0]  # improved on the initial swarm's best
+    span = np.subtract(BOUNDS[1], BOUNDS[0])
+    known = KNOWN.as_vector(NAMES)
+    err_first = np.linalg.norm((np.array(first.vector) - known) / span)
+    err_full = np.linalg.norm((np.array(full.vector) - known) / span)
+    assert err_full < err_first  # moved toward the known parameters
+    assert abs(full.params.a_PUSH - KNOWN.a_PUSH) < 0.05
+    assert full.params.as_vector(NAMES).tolist() == list(full.vector)
+    assert dataclasses.replace(full.params, a_PUSH=1.0, a_VEL=40.0) == ModelParams()  # others kept
+    assert runs["caller_rng_kept"]  # the caller's numpy global RNG is left as it was
+    assert list(runs["folder"].iterdir()) and not (runs["folder"] / "report.log").exists()
+    png = write_history_plot(full, runs["folder"] / "history.png")
+    assert png.stat().st_size > 1000
+
+
+def test_checkpoint_resume_is_exact(runs, trials):
+    full, resumed, ck = runs["full"], runs["resumed"], runs["ckpt_1"]
+    assert ck["iteration"] == 1 and len(ck["history"]) == 1
+    assert {"position", "velocity", "pbest_pos", "pbest_cost", "best_pos", "best_cost", "rng"} <= set(ck)
+    assert resumed.history == full.history
+    assert resumed.vector == full.vector and resumed.params == full.params and resumed.cost == full.cost
+    folder, kw = runs["folder"], runs["kw"]
+    final = json.loads((folder / "full.json").read_text())
+    assert final == json.loads((folder / "part.json").read_text())  # the whole swarm state, RNG included
+    # a finished checkpoint returns at once; another problem's checkpoint is refused
+    again = calibrate(trials, NAMES, ModelParams(), iters=ITERS, evaluator=None, checkpoint=folder / "full.json", **kw)
+    assert again == full
+    with pytest.raises(PushRecoveryError, match="belongs to another calibration"):
+        calibrate(trials, NAMES, ModelParams(), iters=ITERS, checkpoint=folder / "full.json", **{**kw, "seed": 3})
+    with pytest.raises(PushRecoveryError, match="more than iters"):
+        calibrate(trials, NAMES, ModelParams(), iters=1, checkpoint=folder / "full.json", **kw)
+
+
+def test_dask_gives_the_local_costs(trials):
+    from distributed import Client, LocalCluster
+
+    X = np.array([[1.1, 40.0], [1.6, 90.0]])
+    with LocalEvaluator(2) as ev:
+        local = particle_costs(X, NAMES, ModelParams(), trials, ev, sim=SIM)
+    with LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+    ) as cluster:
+        with DaskEvaluator(cluster.scheduler_address) as dev:
+            remote = particle_costs(X, NAMES, ModelParams(), trials, dev, sim=SIM)
+        with Client(cluster) as client:
+            single = trial_cost(ModelParams(a_PUSH=1.1, a_VEL=40.0), trials, sim=SIM, evaluator=DaskEvaluator(client))
+    assert np.all(np.isfinite(local)) and local[0] != local[1]
+    np.testing.assert_array_equal(remote, local)
+    assert single == local[0]
+
+
+def test_cma_one_iteration(trials, tmp_path):
+    ckpt = tmp_path / "cma.pkl"
+    with LocalEvaluator(2) as ev:
+        r = calibrate(
+            trials[1:], NAMES, ModelParams(), 4, 1, SEED, ev, checkpoint=ckpt, optimizer="cma", bounds=BOUNDS, sim=SIM
+        )
+    assert r.optimizer == "cma" and len(r.history) == 1 and math.isfinite(r.cost)
+    assert all(lo <= v <= hi for v, lo, hi in zip(r.vector, *BOUNDS, strict=True))
+    state = pickle.loads(ckpt.read_bytes())
+    assert state["iteration"] == 1 and state["best_cost"] == r.cost
+
+
+def test_bad_arguments(trials):
+    with pytest.raises(PushRecoveryError, match="unknown parameter"):
+        calibrate(trials, ("a_PUSH", "nope"), iters=1)
+    with pytest.raises(PushRecoveryError, match="within"):
+        calibrate(trials, ("a_PUSH",), iters=1, bounds=((0.0,), (2.0,)))
+    with pytest.raises(PushRecoveryError, match="optimizer"):
+        calibrate(trials, ("a_PUSH",), iters=1, optimizer="ga")
