@@ -118,6 +118,26 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--out", required=True, help="output folder (trials.csv, validation.json, report.md, figures)")
     v.add_argument("--quiet", action="store_true", help="no progress bar")
 
+    c = sub.add_parser("calibrate", help="fit model parameters to the human trials (PSO or CMA-ES)")
+    c.add_argument(
+        "--trials", help="trial folder or trials.csv (default $PUSHRECOVERY_DATA or ../shared/data/push-trials)"
+    )
+    c.add_argument("--names", default="a_VEL,a_CoM,S,H_s,a_PUSH,T_f", help="parameters to fit, comma-separated")
+    c.add_argument("--params", help="base parameter TOML (default: the package's parameter set)")
+    c.add_argument("--angles", default="0,45,90,135,180", help="push directions to calibrate on [deg]")
+    c.add_argument("--max-trials", type=int, default=10, help="trials drawn from the calibration subjects (default 10)")
+    c.add_argument("--val-fraction", type=float, default=0.3, help="fraction of subjects held out (default 0.3)")
+    c.add_argument("--seed", type=int, default=0, help="seeds the split, the trial draw and the optimizer")
+    c.add_argument("--optimizer", default="pso", help="pso (default) or cma")
+    c.add_argument("--particles", type=int, default=20, help="swarm size / population (default 20)")
+    c.add_argument("--iters", type=int, default=50, help="iterations (default 50)")
+    c.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="local worker processes")
+    c.add_argument("--scheduler", help="dask.distributed scheduler address (instead of local workers)")
+    c.add_argument("--sim-duration", dest="sim_duration", type=_number, default=5.0, help="simulated time [s]")
+    c.add_argument("--no-resume", dest="resume", action="store_false", help="ignore an existing checkpoint")
+    c.add_argument("--out", required=True, help="output folder (params.toml, calibration.json, history.png)")
+    c.add_argument("--quiet", action="store_true", help="no progress bar")
+
     m = sub.add_parser("model", help="export the generated MuJoCo model (MJCF)")
     _add_body_args(m)
     m.add_argument("--out", required=True, help="output .xml file")
@@ -230,6 +250,90 @@ def _cmd_validate(args) -> int:
     return 0
 
 
+def _cmd_calibrate(args) -> int:
+    import random
+
+    from pushrecovery.calibration.cost import DaskEvaluator, LocalEvaluator
+    from pushrecovery.calibration.optimize import calibrate, write_history_plot
+    from pushrecovery.data.trials import default_data_dir, load_trials, subject_split
+    from pushrecovery.errors import check_choice
+    from pushrecovery.io.run_folder import check_writable
+    from pushrecovery.params import ModelParams, default_params, load_params, write_params
+    from pushrecovery.sim.config import SimConfig
+
+    check_choice("optimizer", args.optimizer, ("pso", "cma"))
+    names = tuple(n.strip() for n in args.names.split(",") if n.strip())
+    for n in names:
+        check_choice("parameter", n, ModelParams.names())
+    angles = {float(a) for a in args.angles.split(",")}
+    for v, what in ((args.particles, "--particles"), (args.iters, "--iters"), (args.max_trials, "--max-trials")):
+        if v < 1:
+            raise PushRecoveryError(f"{what} {v}: must be at least 1")
+    path = Path(args.trials) if args.trials else default_data_dir()
+    trials, rejected = load_trials(path, strict=False)
+    for row, why in rejected:
+        print(f"pushrecovery: row {row} of {path} not used: {why}", file=sys.stderr)
+    cal, val = subject_split(trials, args.val_fraction, seed=args.seed)
+    pool = [t for t in cal if t.angle in angles]
+    if not pool:
+        raise PushRecoveryError(f"no calibration trial at angles {sorted(angles)}")
+    chosen = random.Random(args.seed).sample(pool, min(args.max_trials, len(pool)))
+    base = load_params(args.params) if args.params else default_params()
+    out = Path(args.out)
+    check_writable(out)
+    out.mkdir(parents=True, exist_ok=True)
+    evaluator = DaskEvaluator(args.scheduler) if args.scheduler else LocalEvaluator(args.workers)
+    try:
+        result = calibrate(
+            chosen,
+            names,
+            base,
+            n_particles=args.particles,
+            iters=args.iters,
+            seed=args.seed,
+            evaluator=evaluator,
+            checkpoint=out / f"checkpoint_{args.optimizer}.{'json' if args.optimizer == 'pso' else 'pkl'}",
+            resume=args.resume,
+            optimizer=args.optimizer,
+            progress=not args.quiet and sys.stderr.isatty(),
+            sim=SimConfig(duration=args.sim_duration),
+        )
+    finally:
+        evaluator.close()
+    header = (
+        f"calibrated by: pushrecovery calibrate {' '.join(sys.argv[2:])}\n"
+        f"optimizer {args.optimizer}, {args.particles} x {args.iters}, seed {args.seed}, cost {result.cost:.6g}\n"
+        f"calibration subjects: {', '.join(sorted({t.subject for t in cal}))}\n"
+        f"held-out subjects: {', '.join(sorted({t.subject for t in val}))}"
+    )
+    write_params(result.params, out / "params.toml", header=header)
+    write_history_plot(result, out / "history.png")
+    (out / "calibration.json").write_text(
+        json.dumps(
+            {
+                "optimizer": args.optimizer,
+                "names": list(result.names),
+                "values": list(result.vector),
+                "cost": result.cost,
+                "history": list(result.history),
+                "seed": args.seed,
+                "trials": [f"{t.subject}/{t.push_name}" for t in chosen],
+                "calibration_subjects": sorted({t.subject for t in cal}),
+                "validation_subjects": sorted({t.subject for t in val}),
+            },
+            indent=2,
+        )
+        + "\n"
+    )
+    if not args.quiet:
+        print(
+            f"cost {result.cost:.4g} after {len(result.history)} iterations: "
+            + ", ".join(f"{n} = {v:.4g}" for n, v in zip(result.names, result.vector, strict=True))
+            + f"; wrote {out}/"
+        )
+    return 0
+
+
 def _cmd_model(args) -> int:
     from pushrecovery.body.model import BodyConfig, model_xml
     from pushrecovery.io.config_file import dataclass_from_mapping
@@ -265,6 +369,8 @@ def main(argv: list[str] | None = None) -> int:
             return _cmd_sweep(args)
         if args.command == "validate":
             return _cmd_validate(args)
+        if args.command == "calibrate":
+            return _cmd_calibrate(args)
     except PushRecoveryError as exc:
         print(f"pushrecovery: error: {exc}", file=sys.stderr)
         return 2

@@ -1,0 +1,58 @@
+"""`pushrecovery calibrate` end to end on a tiny budget (needs the trial data)."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import pytest
+
+from conftest import run_cli
+from pushrecovery.params import load_params
+
+DATA = Path(os.environ.get("PUSHRECOVERY_DATA", Path(__file__).resolve().parents[1].parent / "shared/data/push-trials"))
+
+
+def test_calibrate_cli_tiny(tmp_path):
+    if not (DATA / "trials.csv").is_file():
+        pytest.skip(f"the push-trial data ({DATA}) is absent: set PUSHRECOVERY_DATA to its folder")
+    out = tmp_path / "cal"
+    argv = [
+        "calibrate",
+        "--trials",
+        DATA,
+        "--names",
+        "a_VEL",
+        "--max-trials",
+        "2",
+        "--particles",
+        "2",
+        "--iters",
+        "1",
+        "--sim-duration",
+        "2.5",
+        "--angles",
+        "90",
+        "--workers",
+        "1",
+        "--out",
+        out,
+        "--quiet",
+    ]
+    rc, _, err = run_cli(argv)
+    assert rc == 0, err
+    meta = json.loads((out / "calibration.json").read_text())
+    assert meta["names"] == ["a_VEL"] and len(meta["history"]) == 1
+    assert not set(meta["calibration_subjects"]) & set(meta["validation_subjects"])
+    p = load_params(out / "params.toml")
+    assert p.a_VEL == pytest.approx(meta["values"][0])
+    assert (out / "history.png").is_file()
+    # resuming the finished run returns at once with the same result
+    rc, _, _ = run_cli(argv)
+    assert rc == 0 and json.loads((out / "calibration.json").read_text())["values"] == meta["values"]
+
+
+def test_calibrate_cli_refuses_unknown_parameter(tmp_path):
+    rc, _, err = run_cli(["calibrate", "--names", "bogus", "--out", tmp_path / "x"])
+    assert rc == 2 and "unknown parameter 'bogus'" in err
