@@ -56,3 +56,32 @@ def test_calibrate_cli_tiny(tmp_path):
 def test_calibrate_cli_refuses_unknown_parameter(tmp_path):
     rc, _, err = run_cli(["calibrate", "--names", "bogus", "--out", tmp_path / "x"])
     assert rc == 2 and "unknown parameter 'bogus'" in err
+
+
+def test_validate_subject_filter(tmp_path):
+    if not (DATA / "trials.csv").is_file():
+        pytest.skip(f"the push-trial data ({DATA}) is absent: set PUSHRECOVERY_DATA to its folder")
+    rc, _, err = run_cli(["validate", "--trials", DATA, "--subjects", "NOPE", "--out", tmp_path / "v"])
+    assert rc == 2 and "unknown subject(s) NOPE" in err
+    from pushrecovery.data.trials import load_trials
+
+    first = load_trials(DATA)[0].subject
+    rc, _, err = run_cli(
+        [
+            "validate",
+            "--trials",
+            DATA,
+            "--subjects",
+            first,
+            "--limit",
+            "2",
+            "--workers",
+            "1",
+            "--out",
+            tmp_path / "v",
+            "--quiet",
+        ]
+    )
+    assert rc == 0, err
+    rows = (tmp_path / "v" / "trials.csv").read_text().splitlines()[1:]
+    assert len(rows) == 2 and all(r.startswith(first + ",") for r in rows)

@@ -115,6 +115,7 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--params", help="parameter TOML file (default: the package's parameter set)")
     v.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="worker processes (default: all cores)")
     v.add_argument("--limit", type=int, help="simulate only the first N trials (a quick look)")
+    v.add_argument("--subjects", help="only these subjects (comma-separated ids), e.g. the held-out ones")
     v.add_argument("--out", required=True, help="output folder (trials.csv, validation.json, report.md, figures)")
     v.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -227,6 +228,12 @@ def _cmd_validate(args) -> int:
     trials, rejected = load_trials(path, strict=False)
     for row, why in rejected:
         print(f"pushrecovery: row {row} of {path} not simulated: {why}", file=sys.stderr)
+    if args.subjects:
+        wanted = {x.strip() for x in args.subjects.split(",") if x.strip()}
+        unknown = wanted - {t.subject for t in trials}
+        if unknown:
+            raise PushRecoveryError(f"unknown subject(s) {', '.join(sorted(unknown))} in {path}")
+        trials = [t for t in trials if t.subject in wanted]
     if args.limit is not None:
         if args.limit < 1:
             raise PushRecoveryError(f"--limit {args.limit}: must be at least 1")
