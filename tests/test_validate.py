@@ -56,7 +56,16 @@ def test_rows_and_summary(results, tmp_path):
     assert all(0.0 <= v <= 1.0 for v in s["torque_within_limits"].values())
     assert s["a_push"] == 1.0
     write_validation(tmp_path, results, s, [(7, "example rejected row")])
-    for f in ("trials.csv", "validation.json", "report.md", "confusion.png", "displacement.png"):
+    for f in (
+        "trials.csv",
+        "validation.json",
+        "report.md",
+        "confusion.png",
+        "displacement.png",
+        "torque_ankle_plantarflexion.png",
+        "torque_knee_extension.png",
+        "torque_hip_flexion.png",
+    ):
         assert (tmp_path / f).is_file(), f
     assert json.loads((tmp_path / "validation.json").read_text())["n_trials"] == 2
     assert "row 7: example rejected row" in (tmp_path / "report.md").read_text()

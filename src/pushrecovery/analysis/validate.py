@@ -70,6 +70,7 @@ EXERTIONS = (
 )
 
 _CHARACTERS: dict = {}
+REF_BODY = (70.0, 1.70)  #: body (mass [kg], height [m]) of the torque-surface figures
 
 
 def _simulate_trial(trial: Trial, params: ModelParams) -> dict:
@@ -111,12 +112,21 @@ def _simulate_trial(trial: Trial, params: ModelParams) -> dict:
     }
     velocity = rec.qvel[:, ch.dadr]
     checks = check_recording(rec.time, rec.angle, rec.torque, trial.mass, trial.height, DOF_NAMES, velocity)
+    # every 10th tick of the hip, knee and ankle flexion hinges, torques scaled to the
+    # reference body (T ∝ m h, so the comparison with its limit surface is unchanged)
+    scale = (REF_BODY[0] * REF_BODY[1]) / (trial.mass * trial.height)
+    samples = {}
+    for joint in ("hip", "knee", "ankle"):
+        cols = [DOF_NAMES.index(f"{joint}_{side}_flex") for side in ("r", "l")]
+        samples[joint] = np.stack(
+            [rec.angle[::10, cols].ravel(), velocity[::10, cols].ravel(), scale * rec.torque[::10, cols].ravel()]
+        )  # (3, n)
     within = {ex: [0, 0.0] for ex in EXERTIONS}
     for c in checks:
         if c.n:
             within[c.torque][0] += c.n
             within[c.torque][1] += c.n * c.fraction_within
-    return {"row": row, "within": within}
+    return {"row": row, "within": within, "samples": samples}
 
 
 def run_validation(trials: list[Trial], params: ModelParams, workers: int = 1, progress: bool = False) -> list[dict]:
@@ -221,6 +231,7 @@ def write_validation(out: Path, results: list[dict], summary: dict, rejected: li
     from pushrecovery.validation.metrics import confusion
 
     plot_confusion(confusion(m, s), out / "confusion.png")
+    _torque_figures(out, results)
     st = [r for r in rows if r["measured_step"]]
     if st:
         plot_scatter(
@@ -230,6 +241,32 @@ def write_validation(out: Path, results: list[dict], summary: dict, rejected: li
             title="final CoM displacement, trials where the person stepped",
         )
     _report(out, summary, rejected)
+
+
+def _torque_figures(out: Path, results: list[dict], max_samples: int = 20000) -> None:
+    """The paper's Fig. 10: each exertion's limit surface with the simulated samples."""
+    from pushrecovery.validation.torque_limits import MAPPINGS, anderson_coordinates, plot_torque_surface
+
+    rng = np.random.default_rng(0)
+    for joint, mp in MAPPINGS.items():
+        data = [r["samples"][joint] for r in results if "samples" in r]
+        if not data:
+            continue
+        q, qd, tau = np.concatenate(data, axis=1)
+        for exertion, mask in ((mp.negative, tau < 0), (mp.positive, tau >= 0)):
+            idx = np.flatnonzero(mask)
+            if idx.size > max_samples:
+                idx = rng.choice(idx, max_samples, replace=False)
+            theta, omega = anderson_coordinates(exertion, q[idx], qd[idx])
+            plot_torque_surface(
+                exertion,
+                *REF_BODY,
+                out / f"torque_{exertion}.png",
+                theta=theta,
+                omega=omega,
+                torque=np.abs(tau[idx]),
+                title=f"{exertion.replace('_', ' ')} (torques scaled to {REF_BODY[0]:g} kg, {REF_BODY[1]:g} m)",
+            )
 
 
 def _fmt(v) -> str:
@@ -273,6 +310,8 @@ def _report(out: Path, s: dict, rejected) -> None:
         )
     lines += ["", "## Lower-limb torques within the Anderson (2007) limits (fraction of ticks)", ""]
     lines += [f"- {k}: {_fmt(v)}" for k, v in s["torque_within_limits"].items()]
+    lines += ["", "Limit surfaces T(θ, ω) with every 10th simulated tick (green under, red over):", ""]
+    lines += [f"![{k}](torque_{k}.png)" for k in s["torque_within_limits"] if (out / f"torque_{k}.png").exists()]
     lines += [
         "",
         f"Step type agreement (both stepped, n = {s['crossover_agreement_n']}): {_fmt(s['crossover_agreement'])}",
