@@ -123,7 +123,16 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument(
         "--trials", help="trial folder or trials.csv (default $PUSHRECOVERY_DATA or ../shared/data/push-trials)"
     )
-    c.add_argument("--names", default="a_VEL,a_CoM,S,H_s,a_PUSH,T_f", help="parameters to fit, comma-separated")
+    c.add_argument(
+        "--stage",
+        default="model",
+        help="model (default: outcomes vs the trials) or joint (gains: tracking error + effort, eqs. 13-15)",
+    )
+    c.add_argument(
+        "--names",
+        help="parameters to fit, comma-separated (default: a_VEL,a_CoM,S,H_s,a_PUSH,T_f "
+        "for the model stage, the stance and swing leg gains for the joint stage)",
+    )
     c.add_argument("--params", help="base parameter TOML (default: the package's parameter set)")
     c.add_argument("--angles", default="0,45,90,135,180", help="push directions to calibrate on [deg]")
     c.add_argument("--max-trials", type=int, default=10, help="trials drawn from the calibration subjects (default 10)")
@@ -260,7 +269,7 @@ def _cmd_validate(args) -> int:
 def _cmd_calibrate(args) -> int:
     import random
 
-    from pushrecovery.calibration.cost import DaskEvaluator, LocalEvaluator
+    from pushrecovery.calibration.cost import CostWeights, DaskEvaluator, JointStageWeights, LocalEvaluator
     from pushrecovery.calibration.optimize import calibrate, write_history_plot
     from pushrecovery.data.trials import default_data_dir, load_trials, subject_split
     from pushrecovery.errors import check_choice
@@ -269,7 +278,13 @@ def _cmd_calibrate(args) -> int:
     from pushrecovery.sim.config import SimConfig
 
     check_choice("optimizer", args.optimizer, ("pso", "cma"))
-    names = tuple(n.strip() for n in args.names.split(",") if n.strip())
+    check_choice("stage", args.stage, ("model", "joint"))
+    default_names = {
+        "model": "a_VEL,a_CoM,S,H_s,a_PUSH,T_f",
+        "joint": "kp_hip,kd_hip,kp_knee,kd_knee,kp_ankle,kd_ankle,kp_swing_hip,kp_swing_knee,kp_swing_ankle",
+    }
+    names = tuple(n.strip() for n in (args.names or default_names[args.stage]).split(",") if n.strip())
+    weights = JointStageWeights() if args.stage == "joint" else CostWeights()
     for n in names:
         check_choice("parameter", n, ModelParams.names())
     angles = {float(a) for a in args.angles.split(",")}
@@ -304,12 +319,14 @@ def _cmd_calibrate(args) -> int:
             optimizer=args.optimizer,
             progress=not args.quiet and sys.stderr.isatty(),
             sim=SimConfig(duration=args.sim_duration),
+            weights=weights,
         )
     finally:
         evaluator.close()
     header = (
         f"calibrated by: pushrecovery calibrate {' '.join(sys.argv[2:])}\n"
-        f"optimizer {args.optimizer}, {args.particles} x {args.iters}, seed {args.seed}, cost {result.cost:.6g}\n"
+        f"{args.stage} stage, optimizer {args.optimizer}, {args.particles} x {args.iters}, seed {args.seed}, "
+        f"cost {result.cost:.6g}\n"
         f"calibration subjects: {', '.join(sorted({t.subject for t in cal}))}\n"
         f"held-out subjects: {', '.join(sorted({t.subject for t in val}))}"
     )
@@ -318,6 +335,7 @@ def _cmd_calibrate(args) -> int:
     (out / "calibration.json").write_text(
         json.dumps(
             {
+                "stage": args.stage,
                 "optimizer": args.optimizer,
                 "names": list(result.names),
                 "values": list(result.vector),

@@ -72,6 +72,51 @@ class CostWeights:
                 raise PushRecoveryError(f"cost weight {name} = {v!r}: must be a finite number >= 0")
 
 
+@dataclass(frozen=True)
+class JointStageWeights:
+    """Weights of the joint stage (paper eqs. 13-15): tracking error plus effort.
+
+        C_joint = W_angle {int E_angle dt}_{H_angle} + W_effort {int E_effort dt}_{H_effort}
+        E_angle = sum_j (theta_d,j - theta_j)^2,   E_effort = sum_j (tau_j / (m g H))^2
+
+    {x}_H is 0 below the threshold H and x above it: a simulation that tracks its targets
+    well enough competes on effort alone, one that does not pays W_angle per rad^2 s.
+    The effort is made dimensionless by the body's m g H, so weights carry across sizes.
+
+    Attributes:
+        w_angle: weight of the integrated squared tracking error [1/(rad^2 s)].
+        h_angle: its threshold [rad^2 s].
+        w_effort: weight of the integrated squared normalised torque [1/s].
+        h_effort: its threshold [s].
+        w_fall: penalty for a simulated fall or divergence [-].
+    """
+
+    w_angle: float = 100.0
+    h_angle: float = 0.05
+    w_effort: float = 1.0
+    h_effort: float = 0.0
+    w_fall: float = 10.0
+
+    def __post_init__(self) -> None:
+        for name in ("w_angle", "h_angle", "w_effort", "h_effort", "w_fall"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
+                raise PushRecoveryError(f"joint-stage weight {name} = {v!r}: must be a finite number >= 0")
+
+
+def joint_stage_error(outcome: dict, weights: JointStageWeights) -> float:
+    """C_joint of one simulation (eq. 13) from its integrated E_angle and E_effort."""
+
+    def thresholded(x: float, h: float) -> float:
+        return 0.0 if x < h else x
+
+    cost = weights.w_angle * thresholded(outcome["angle_error"], weights.h_angle)
+    cost += weights.w_effort * thresholded(outcome["effort"], weights.h_effort)
+    if outcome["outcome"] in FAILED_OUTCOMES:
+        cost += weights.w_fall
+    return float(cost)
+
+
 # ---------------------------------------------------------------- one simulation
 
 _CHARACTERS: dict = {}
@@ -96,12 +141,18 @@ def simulate_task(task: tuple) -> dict:
     ch = _CHARACTERS.get(key)
     if ch is None:
         ch = _CHARACTERS[key] = make_character(scen.body, scen.physics)
-    s = simulate(scen, character=ch).summary
+    res = simulate(scen, character=ch)
+    s, rec = res.summary, res.recording
+    dt = rec.dt or 0.0
+    mgh = scen.body.mass * 9.81 * scen.body.height
     return {
         "outcome": s["outcome"],
         "stepped": bool(s["n_steps"] > 0),
         "displacement": float(s["final_com_displacement_m"]),
         "peak_speed": float(s["peak_com_speed_m_s"]),
+        # eqs. 14-15 integrated over the run (rectangle rule at the control period)
+        "angle_error": float(np.sum((rec.target - rec.angle) ** 2) * dt),  # [rad^2 s]
+        "effort": float(np.sum((rec.torque / mgh) ** 2) * dt),  # [s]
     }
 
 
@@ -121,11 +172,18 @@ def trial_error(trial: Trial, outcome: dict, weights: CostWeights | None = None)
     return float(cost)
 
 
-def combine(trials: Sequence[Trial], outcomes: Sequence[dict], weights: CostWeights | None = None) -> float:
-    """Mean trial cost of ``outcomes`` (one per trial, same order)."""
+def combine(trials: Sequence[Trial], outcomes: Sequence[dict], weights=None) -> float:
+    """Mean trial cost of ``outcomes`` (one per trial, same order).
+
+    ``weights``: :class:`CostWeights` (the model stage, default) or
+    :class:`JointStageWeights` (the joint stage).
+    """
     if not trials:
         raise PushRecoveryError("the calibration cost needs at least one trial")
-    errs = [trial_error(t, o, weights) for t, o in zip(trials, outcomes, strict=True)]
+    if isinstance(weights, JointStageWeights):
+        errs = [joint_stage_error(o, weights) for o in outcomes]
+    else:
+        errs = [trial_error(t, o, weights) for t, o in zip(trials, outcomes, strict=True)]
     return float(sum(errs) / len(errs))
 
 
@@ -291,6 +349,8 @@ def particle_costs(
 
 __all__ = [
     "CostWeights",
+    "JointStageWeights",
+    "joint_stage_error",
     "DaskEvaluator",
     "LocalEvaluator",
     "combine",
