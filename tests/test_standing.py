@@ -81,3 +81,17 @@ def test_feed_forward_never_reaches_the_root(character):
     moment = np.zeros((m.nu, m.nv))
     mujoco.mju_sparse2dense(moment, d.actuator_moment, d.moment_rownnz, d.moment_rowadr, d.moment_colind)
     assert np.all(moment[:, :6] == 0)
+
+
+def test_stop_after_rest_ends_a_quiet_run_early(character):
+    from pushrecovery import PushConfig, Scenario, simulate
+
+    push = PushConfig(force=58.0, duration=0.58, angle=90.0)
+    full = simulate(Scenario(push=push, sim=SimConfig(duration=5.0)), character=character).summary
+    short = simulate(Scenario(push=push, sim=SimConfig(duration=5.0, stop_after_rest=1.0)), character=character).summary
+    assert short["simulated_time_s"] < full["simulated_time_s"] - 1.0
+    for key in ("outcome", "n_steps", "time_to_rest_s", "peak_com_speed_m_s"):
+        assert short[key] == full[key], key
+    # at rest one second after the push has ended, and not before
+    assert short["simulated_time_s"] >= push.start + push.duration + 1.0
+    assert abs(short["final_com_displacement_m"] - full["final_com_displacement_m"]) < 0.005

@@ -79,9 +79,10 @@ def _simulate_trial(trial: Trial, params: ModelParams) -> dict:
     from pushrecovery.body.character import make_character
     from pushrecovery.body.joints import DOF_NAMES
     from pushrecovery.data.scenario import trial_scenario
+    from pushrecovery.sim.config import SimConfig
     from pushrecovery.validation.torque_limits import check_recording
 
-    scen = trial_scenario(trial, params=params)
+    scen = trial_scenario(trial, sim=SimConfig(stop_after_rest=1.0), params=params)
     ch = _CHARACTERS.get(scen.body)
     if ch is None:
         ch = _CHARACTERS[scen.body] = make_character(scen.body)

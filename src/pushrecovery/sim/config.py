@@ -19,6 +19,12 @@ class SimConfig:
             of its standing height [-] (or a body other than the feet touches the floor).
         rest_speed: horizontal CoM speed under which the body is at rest [m/s].
         after_fall: time simulated after a fall before the run stops [s].
+        stop_after_rest: stop the run once, after the push, the body has stood at rest
+            (horizontal CoM speed below ``rest_speed``, no step under way) for this long
+            [s]; ``None`` (default) runs the whole duration. For batch studies (sweeps,
+            validation, calibration): the rest of a quiet run changes the outcome and the
+            time to rest not at all, the final displacement by the slow creep below
+            ``rest_speed`` only (mm).
     """
 
     duration: float = 5.0
@@ -27,6 +33,7 @@ class SimConfig:
     fall_com_fraction: float = 0.7
     rest_speed: float = 0.05
     after_fall: float = 1.0
+    stop_after_rest: float | None = None
 
     def __post_init__(self) -> None:
         check_range("simulation duration", self.duration, 0.0, 600.0, unit="s", lo_open=True)
@@ -35,6 +42,8 @@ class SimConfig:
         check_range("fall CoM fraction", self.fall_com_fraction, 0.0, 1.0, lo_open=True)
         check_range("rest speed", self.rest_speed, 0.0, None, unit="m/s", lo_open=True)
         check_range("after-fall time", self.after_fall, 0.0, None, unit="s")
+        if self.stop_after_rest is not None:
+            check_range("stop-after-rest time", self.stop_after_rest, 0.0, None, unit="s", lo_open=True)
 
 
 def substeps(control_period: float, timestep: float) -> int:

@@ -27,7 +27,7 @@ import numpy as np
 from pushrecovery.balance.readouts import xcom
 from pushrecovery.body.character import Character
 from pushrecovery.body.sensors import SensorMap
-from pushrecovery.control.base import FALLEN, Controller
+from pushrecovery.control.base import FALLEN, STANDING, Controller
 from pushrecovery.control.pd import PDControl, actuator_gains, set_actuator_gains
 from pushrecovery.push.push import Push, apply_push
 from pushrecovery.sim.config import SimConfig, substeps
@@ -103,6 +103,11 @@ class Simulation:
         extras_names: list[str] | None = None
         com_z = d.subtree_com[0, 2:3]  # view: CoM height of the current step
         half_dt = 0.5 * m.opt.timestep
+        rest_needed = cfg.stop_after_rest  # early stop once at rest after the push
+        quiet_from = push.end if push is not None else cfg.settle
+        rest2 = cfg.rest_speed**2
+        rest_since = None
+        i_vel = sensors.com_vel.start
         if ground:
             i_all, i_right, i_left = (sensors.floor_contacts.start, sensors.grf[0].start, sensors.grf[1].start)
         # Hot loop: copies into preallocated arrays and the controller's own work only;
@@ -156,6 +161,15 @@ class Simulation:
                     stop_at = t + cfg.after_fall
             if stop_at is not None and t >= stop_at - 1e-12:
                 break
+            if rest_needed is not None and t >= quiet_from and rec.state[k] == STANDING:
+                v = rec.sensordata[k, i_vel : i_vel + 2]
+                rest_since = (
+                    (rest_since if rest_since is not None else t) if v[0] * v[0] + v[1] * v[1] < rest2 else None
+                )
+                if rest_since is not None and t - rest_since >= rest_needed - 1e-12:
+                    break
+            elif rest_needed is not None:
+                rest_since = None
             if k < n_ticks - 1 and n_sub > 1:
                 mujoco.mj_step(m, d, nstep=n_sub - 1)
         if events.diverged_time is None:
