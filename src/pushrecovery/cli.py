@@ -318,7 +318,7 @@ def _cmd_calibrate(args) -> int:
             resume=args.resume,
             optimizer=args.optimizer,
             progress=not args.quiet and sys.stderr.isatty(),
-            sim=SimConfig(duration=args.sim_duration, stop_after_rest=1.0),
+            sim=SimConfig(duration=args.sim_duration),
             weights=weights,
         )
     finally:

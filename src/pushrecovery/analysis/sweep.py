@@ -115,7 +115,7 @@ def _run_cell(spec: SweepSpec, force: float, duration: float) -> dict:
     ch = _WORKER_CHARACTER.get(key)
     if ch is None:
         ch = _WORKER_CHARACTER[key] = make_character(spec.body)
-    sim = SimConfig(duration=max(5.0, spec.start + duration + spec.settle_after), stop_after_rest=1.0)
+    sim = SimConfig(duration=max(5.0, spec.start + duration + spec.settle_after))
     push = PushConfig(force=force, duration=duration, angle=spec.angle, profile=spec.profile, start=spec.start)
     r = simulate(Scenario(body=spec.body, push=push, sim=sim, params=spec.params), character=ch)
     s = r.summary

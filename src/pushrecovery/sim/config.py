@@ -21,10 +21,10 @@ class SimConfig:
         after_fall: time simulated after a fall before the run stops [s].
         stop_after_rest: stop the run once, after the push, the body has stood at rest
             (horizontal CoM speed below ``rest_speed``, no step under way) for this long
-            [s]; ``None`` (default) runs the whole duration. For batch studies (sweeps,
-            validation, calibration): the rest of a quiet run changes the outcome and the
-            time to rest not at all, the final displacement by the slow creep below
-            ``rest_speed`` only (mm).
+            [s]; ``None`` (default) runs the whole duration. Not used by default
+            anywhere: over the 818 trials it halved the validation time (355 -> 174 s)
+            but turned one late fall (a body at rest for a second that then stepped and
+            fell) into "stood" — an early stop can hide a fall.
     """
 
     duration: float = 5.0
