@@ -46,12 +46,17 @@ def test_detour_goes_around_in_front_then_lands_on_target():
     np.testing.assert_allclose(path[-1, :2], [-0.25, 0.35], atol=1e-9)
 
 
-def test_plan_step_eq6_eq7_and_limits():
-    p = plan_step(
-        "l",
-        np.array([-0.09, 0.06]),
-        np.array([0.09, 0.06]),
-        np.array([0.0, 0.5]),
+RIGHT, LEFT = np.array([0.09, 0.06]), np.array([-0.09, 0.06])  # sole centres, feet together
+
+
+def _plan_step(side, velocity, crossover=False):
+    """plan_step of a 1.75 m body with the reference's eq. 6-7 constants, heading +y."""
+    swing, stance = (RIGHT, LEFT) if side == "r" else (LEFT, RIGHT)
+    return plan_step(
+        side,
+        swing,
+        stance,
+        np.array(velocity, float),
         1.75,
         0.0,
         a1=1 / 1.75,
@@ -59,38 +64,16 @@ def test_plan_step_eq6_eq7_and_limits():
         b2=0.2722,
         hip_width=0.18,
         foot_length=0.27,
-        crossover=False,
+        crossover=crossover,
     )
+
+
+def test_plan_step_eq6_eq7_and_limits():
+    p = _plan_step("l", [0.0, 0.5])
     np.testing.assert_allclose(p.target, [-0.09, 0.06 + 0.5], atol=1e-12)  # foot + a1 H v
     assert p.duration == pytest.approx(step_time(0.1845, 0.2722, 0.5))
-    far = plan_step(
-        "l",
-        np.array([-0.09, 0.06]),
-        np.array([0.09, 0.06]),
-        np.array([0.0, 5.0]),
-        1.75,
-        0.0,
-        a1=1 / 1.75,
-        a2=0.1845,
-        b2=0.2722,
-        hip_width=0.18,
-        foot_length=0.27,
-        crossover=False,
-    )
+    far = _plan_step("l", [0.0, 5.0])
     assert far.target[1] - 0.06 == pytest.approx(0.6 * 1.75)  # clipped at 0.6 H forward
-    cross = plan_step(
-        "r",
-        np.array([0.09, 0.06]),
-        np.array([-0.09, 0.06]),
-        np.array([-0.4, 0.0]),
-        1.75,
-        0.0,
-        a1=1 / 1.75,
-        a2=0.1845,
-        b2=0.2722,
-        hip_width=0.18,
-        foot_length=0.27,
-        crossover=True,
-    )
+    cross = _plan_step("r", [-0.4, 0.0], crossover=True)
     assert cross.target[0] < -0.09  # lands past the stance foot
     assert cross.target[1] >= 0.06 + 0.27  # ahead of it

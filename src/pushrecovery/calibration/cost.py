@@ -31,6 +31,7 @@ calling process, in the same order.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import multiprocessing as mp
 import os
@@ -45,6 +46,14 @@ from pushrecovery.errors import PushRecoveryError
 from pushrecovery.params import ModelParams, bounds_of
 
 FAILED_OUTCOMES = ("fell", "diverged")
+
+
+def _check_non_negative(weights, what: str) -> None:
+    """Every field of a weights dataclass must be a finite number >= 0."""
+    for f in dataclasses.fields(weights):
+        v = getattr(weights, f.name)
+        if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
+            raise PushRecoveryError(f"{what} {f.name} = {v!r}: must be a finite number >= 0")
 
 
 @dataclass(frozen=True)
@@ -66,10 +75,7 @@ class CostWeights:
     w_fall: float = 10.0
 
     def __post_init__(self) -> None:
-        for name in ("w_step", "w_displacement", "w_speed", "w_fall"):
-            v = getattr(self, name)
-            if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
-                raise PushRecoveryError(f"cost weight {name} = {v!r}: must be a finite number >= 0")
+        _check_non_negative(self, "cost weight")
 
 
 @dataclass(frozen=True)
@@ -98,10 +104,7 @@ class JointStageWeights:
     w_fall: float = 10.0
 
     def __post_init__(self) -> None:
-        for name in ("w_angle", "h_angle", "w_effort", "h_effort", "w_fall"):
-            v = getattr(self, name)
-            if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
-                raise PushRecoveryError(f"joint-stage weight {name} = {v!r}: must be a finite number >= 0")
+        _check_non_negative(self, "joint-stage weight")
 
 
 def joint_stage_error(outcome: dict, weights: JointStageWeights) -> float:
