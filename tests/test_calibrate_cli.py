@@ -75,6 +75,8 @@ def test_validate_subject_filter(tmp_path):
             first,
             "--limit",
             "2",
+            "--trajectory-runs",
+            "0",
             "--workers",
             "1",
             "--out",
@@ -85,3 +87,36 @@ def test_validate_subject_filter(tmp_path):
     assert rc == 0, err
     rows = (tmp_path / "v" / "trials.csv").read_text().splitlines()[1:]
     assert len(rows) == 2 and all(r.startswith(first + ",") for r in rows)
+
+
+def test_calibrate_cli_bounds_narrow_the_search(tmp_path):
+    if not (DATA / "trials.csv").is_file():
+        pytest.skip(f"the push-trial data ({DATA}) is absent: set PUSHRECOVERY_DATA to its folder")
+    out = tmp_path / "cal"
+    argv = ["calibrate", "--trials", DATA, "--names", "a_VEL,a_PUSH", "--bounds", "a_PUSH=0.8:1.25,a_VEL=30:31"]
+    argv += ["--max-trials", "1", "--particles", "3", "--iters", "1", "--sim-duration", "2.5", "--angles", "90"]
+    rc, _, err = run_cli([*argv, "--workers", "1", "--out", out, "--quiet"])
+    assert rc == 0, err
+    a_vel, a_push = json.loads((out / "calibration.json").read_text())["values"]
+    assert 30.0 <= a_vel <= 31.0 and 0.8 <= a_push <= 1.25
+
+
+@pytest.mark.parametrize(
+    "bounds,message",
+    [
+        ("a_PUSH=0.8", "must read NAME=LO:HI"),
+        ("T=0.2:0.9", "'T' is not a calibrated parameter"),
+        ("a_VEL=x:3", "LO and HI must be numbers"),
+        ("a_VEL=50:10", "must be increasing"),
+        ("a_VEL=-5:10", "within [0, 400]"),
+    ],
+)
+def test_calibrate_cli_refuses_bad_bounds(tmp_path, bounds, message):
+    if not (DATA / "trials.csv").is_file():
+        pytest.skip(f"the push-trial data ({DATA}) is absent: set PUSHRECOVERY_DATA to its folder")
+    out = tmp_path / "x"
+    argv = ["calibrate", "--trials", DATA, "--names", "a_VEL,a_PUSH", "--bounds", bounds, "--out", out, "--quiet"]
+    rc, _, err = run_cli(argv)
+    assert rc == 2 and message in err, err
+    assert len(err.strip().splitlines()) == 1
+    assert not out.exists()

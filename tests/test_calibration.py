@@ -32,7 +32,10 @@ from pushrecovery.errors import PushRecoveryError
 from pushrecovery.params import ModelParams
 
 SIM = SimConfig(duration=2.5)
-KNOWN = ModelParams(a_PUSH=1.3, a_VEL=60.0)
+# the base model: the parameters not calibrated here; its stiffer ankle (kd 150) keeps the
+# first synthetic push an ankle-strategy trial at the known parameters
+BASE = ModelParams(kd_ankle=150.0)
+KNOWN = dataclasses.replace(BASE, a_PUSH=1.3, a_VEL=60.0)
 NAMES = ("a_PUSH", "a_VEL")
 BOUNDS = ((0.8, 20.0), (2.2, 140.0))  # the known values are off the centre (1.5, 80)
 SEED, N_PARTICLES, ITERS = 2, 6, 3
@@ -73,11 +76,11 @@ def runs(trials, tmp_path_factory):
     np.random.seed(12345)
     caller_rng = np.random.get_state()
     with contextlib.chdir(folder), LocalEvaluator(2) as ev:
-        full = calibrate(trials, NAMES, ModelParams(), iters=ITERS, evaluator=ev, checkpoint=folder / "full.json", **kw)
-        first = calibrate(trials, NAMES, ModelParams(), iters=1, evaluator=ev, checkpoint=folder / "part.json", **kw)
+        full = calibrate(trials, NAMES, BASE, iters=ITERS, evaluator=ev, checkpoint=folder / "full.json", **kw)
+        first = calibrate(trials, NAMES, BASE, iters=1, evaluator=ev, checkpoint=folder / "part.json", **kw)
         ckpt_1 = json.loads((folder / "part.json").read_text())
         resumed = calibrate(
-            trials, NAMES, ModelParams(), iters=ITERS, evaluator=ev, checkpoint=folder / "part.json", **kw
+            trials, NAMES, BASE, iters=ITERS, evaluator=ev, checkpoint=folder / "part.json", **kw
         )
     after = np.random.get_state()
     return {
@@ -128,7 +131,7 @@ def test_pso_recovers_known_parameters(runs):
     assert err_full < err_first  # moved toward the known parameters
     assert abs(full.params.a_PUSH - KNOWN.a_PUSH) < 0.05
     assert full.params.as_vector(NAMES).tolist() == list(full.vector)
-    assert dataclasses.replace(full.params, a_PUSH=1.0, a_VEL=40.0) == ModelParams()  # others kept
+    assert dataclasses.replace(full.params, a_PUSH=1.0, a_VEL=40.0) == BASE  # others kept
     assert runs["caller_rng_kept"]  # the caller's numpy global RNG is left as it was
     assert list(runs["folder"].iterdir()) and not (runs["folder"] / "report.log").exists()
     png = write_history_plot(full, runs["folder"] / "history.png")
@@ -145,12 +148,12 @@ def test_checkpoint_resume_is_exact(runs, trials):
     final = json.loads((folder / "full.json").read_text())
     assert final == json.loads((folder / "part.json").read_text())  # the whole swarm state, RNG included
     # a finished checkpoint returns at once; another problem's checkpoint is refused
-    again = calibrate(trials, NAMES, ModelParams(), iters=ITERS, evaluator=None, checkpoint=folder / "full.json", **kw)
+    again = calibrate(trials, NAMES, BASE, iters=ITERS, evaluator=None, checkpoint=folder / "full.json", **kw)
     assert again == full
     with pytest.raises(PushRecoveryError, match="belongs to another calibration"):
-        calibrate(trials, NAMES, ModelParams(), iters=ITERS, checkpoint=folder / "full.json", **{**kw, "seed": 3})
+        calibrate(trials, NAMES, BASE, iters=ITERS, checkpoint=folder / "full.json", **{**kw, "seed": 3})
     with pytest.raises(PushRecoveryError, match="more than iters"):
-        calibrate(trials, NAMES, ModelParams(), iters=1, checkpoint=folder / "full.json", **kw)
+        calibrate(trials, NAMES, BASE, iters=1, checkpoint=folder / "full.json", **kw)
 
 
 def test_dask_gives_the_local_costs(trials):
@@ -158,14 +161,14 @@ def test_dask_gives_the_local_costs(trials):
 
     X = np.array([[1.1, 40.0], [1.6, 90.0]])
     with LocalEvaluator(2) as ev:
-        local = particle_costs(X, NAMES, ModelParams(), trials, ev, sim=SIM)
+        local = particle_costs(X, NAMES, BASE, trials, ev, sim=SIM)
     with LocalCluster(
         n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
     ) as cluster:
         with DaskEvaluator(cluster.scheduler_address) as dev:
-            remote = particle_costs(X, NAMES, ModelParams(), trials, dev, sim=SIM)
+            remote = particle_costs(X, NAMES, BASE, trials, dev, sim=SIM)
         with Client(cluster) as client:
-            single = trial_cost(ModelParams(a_PUSH=1.1, a_VEL=40.0), trials, sim=SIM, evaluator=DaskEvaluator(client))
+            single = trial_cost(dataclasses.replace(BASE, a_PUSH=1.1, a_VEL=40.0), trials, sim=SIM, evaluator=DaskEvaluator(client))
     assert np.all(np.isfinite(local)) and local[0] != local[1]
     np.testing.assert_array_equal(remote, local)
     assert single == local[0]
@@ -175,7 +178,7 @@ def test_cma_one_iteration(trials, tmp_path):
     ckpt = tmp_path / "cma.pkl"
     with LocalEvaluator(2) as ev:
         r = calibrate(
-            trials[1:], NAMES, ModelParams(), 4, 1, SEED, ev, checkpoint=ckpt, optimizer="cma", bounds=BOUNDS, sim=SIM
+            trials[1:], NAMES, BASE, 4, 1, SEED, ev, checkpoint=ckpt, optimizer="cma", bounds=BOUNDS, sim=SIM
         )
     assert r.optimizer == "cma" and len(r.history) == 1 and math.isfinite(r.cost)
     assert all(lo <= v <= hi for v, lo, hi in zip(r.vector, *BOUNDS, strict=True))

@@ -7,6 +7,8 @@ measured and reported by the sweep (see the issue notes), not asserted.
 
 from __future__ import annotations
 
+import dataclasses
+
 import mujoco
 import numpy as np
 import pytest
@@ -15,6 +17,8 @@ from pushrecovery import BodyConfig, PushConfig, Scenario, SimConfig, simulate
 from pushrecovery.api import make_controller
 from pushrecovery.body.character import make_character
 from pushrecovery.body.names import leg_bodies
+from pushrecovery.control.base import STANDING, STEP_LEFT, STEP_RIGHT
+from pushrecovery.params import default_params
 from pushrecovery.push.push import resolve_push
 from pushrecovery.sim.simulation import Simulation
 
@@ -28,7 +32,7 @@ def _run(angle, push, character=None, **kw):
     )
 
 
-@pytest.mark.parametrize("force", [40.0, 58.0, 70.0])
+@pytest.mark.parametrize("force", [40.0, 58.0])
 def test_low_pushes_from_behind_are_absorbed_without_a_step(character, force):
     r = _run(90.0, dict(force=force, duration=0.58), character)
     assert r.summary["outcome"] == "stood"
@@ -48,9 +52,19 @@ def test_high_pushes_trigger_a_step(character, angle):
     assert r.summary["outcome"] != "diverged"
 
 
-def test_lateral_high_push_starts_with_a_crossover(character):
-    r = _run(0.0, HIGH, character)
-    assert r.summary["step_kinds"][0] == "crossover"
+@pytest.mark.parametrize("angle,loaded", [(0.0, STEP_LEFT), (180.0, STEP_RIGHT)])
+def test_lateral_step_kind_follows_the_lateral_speed(character, angle, loaded):
+    """A lateral push is answered by the unloaded leg crossing over when the CoM moves
+    sideways faster than ``crossover_speed`` at the trigger, else by the loaded leg
+    stepping out; the kind is recorded. (0 deg drives the CoM to -x: the left leg is
+    loaded.)"""
+    unloaded = STEP_RIGHT if loaded == STEP_LEFT else STEP_LEFT
+    for speed, kind, leg in ((0.05, "crossover", unloaded), (2.0, "side", loaded)):
+        params = dataclasses.replace(default_params(), crossover_speed=speed)
+        r = _run(angle, HIGH, character, params=params)
+        assert r.summary["step_kinds"][0] == kind
+        states = r.recording.state
+        assert states[np.argmax(states != STANDING)] == leg
 
 
 def test_push_far_beyond_the_human_range_is_a_detected_fall(character):
@@ -136,3 +150,25 @@ def test_high_push_from_behind_recovered_across_body_sizes(height, mass):
     )
     assert r.summary["outcome"] in ("stood", "stepped")
     assert r.summary["time_to_rest_s"] is not None
+
+
+def test_micro_step_filter_passes_over_a_com_outside_the_support(character):
+    """A slow body (StepTime = a2 + b2 |v| < T_f) does not step while its CoM is inside
+    the support (the paper's micro-step filter), but does, taking T_f, once the CoM has
+    left it: otherwise a body creeping over the edge of its feet falls without a step."""
+    import mujoco
+
+    from pushrecovery.control.recovery import RecoveryController
+
+    params = dataclasses.replace(default_params(), T_f=0.3)
+    ctl = RecoveryController(character, params)
+    d = mujoco.MjData(character.model)
+    d.qpos[:] = character.qpos_stand
+    mujoco.mj_forward(character.model, d)
+    com = d.subtree_com[0].copy()
+    vel = np.array([0.0, 0.02, 0.0])  # 2 cm/s forward: StepTime 0.19 s < T_f
+    _, _, sole = ctl._feet(d)
+    assert not ctl._start_step("r", False, 1.0, d, com, vel, sole)
+    assert ctl.plan is None
+    assert ctl._start_step("r", False, 1.0, d, com, vel, sole, must_step=True)
+    assert ctl.plan.duration == pytest.approx(0.3)

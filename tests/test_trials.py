@@ -22,6 +22,7 @@ from pushrecovery.data import (
     load_series,
     load_trials,
     power_sine_profile,
+    stratified_sample,
     subject_split,
     trial_push,
     trial_scenario,
@@ -285,6 +286,22 @@ def test_subject_split(source, request):
     for bad in (0.0, 1.0, float("nan")):
         with pytest.raises(PushRecoveryError, match="validation fraction"):
             subject_split(trials, bad, seed=1)
+
+
+def test_stratified_sample_spreads_over_directions_and_outcomes(real_trials):
+    pick = stratified_sample(real_trials, 10, seed=0)
+    assert len(pick) == len(set(id(t) for t in pick)) == 10
+    angles = [t.angle for t in pick]
+    assert sorted(set(angles)) == [0.0, 45.0, 90.0, 135.0, 180.0]
+    assert all(angles.count(a) == 2 for a in set(angles))
+    assert 4 <= sum(t.stepped for t in pick) <= 6  # alternating steppers and non-steppers
+    assert len({t.intensity for t in pick}) == 3
+    assert stratified_sample(real_trials, 10, seed=0) == pick  # deterministic
+    assert stratified_sample(real_trials, 10, seed=1) != pick
+    everything = stratified_sample(real_trials, 10_000, seed=0)  # capped at the pool, no repeats
+    assert sorted(t.row for t in everything) == sorted(t.row for t in real_trials)
+    with pytest.raises(PushRecoveryError, match="sample size 0"):
+        stratified_sample(real_trials, 0, seed=0)
 
 
 # ---------------------------------------------------------------- trial pushes

@@ -28,6 +28,26 @@ def _number(text: str) -> float:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
 
 
+def _parse_bounds(text: str, names: tuple[str, ...]) -> tuple[list[float], list[float]]:
+    """``name=lo:hi,...`` -> (lo, hi) over ``names``; unnamed ones keep their own bounds."""
+    from pushrecovery.params import bounds_of
+
+    lo, hi = (list(map(float, b)) for b in bounds_of(names))
+    for item in filter(None, (x.strip() for x in text.split(","))):
+        name, sep, rng = item.partition("=")
+        a, sep2, b = rng.partition(":")
+        if not (sep and sep2):
+            raise PushRecoveryError(f"--bounds {item!r}: must read NAME=LO:HI, e.g. a_PUSH=0.8:1.25")
+        if name not in names:
+            raise PushRecoveryError(f"--bounds {item!r}: {name!r} is not a calibrated parameter ({', '.join(names)})")
+        try:
+            i, (x, y) = names.index(name), (float(a), float(b))
+        except ValueError:
+            raise PushRecoveryError(f"--bounds {item!r}: LO and HI must be numbers") from None
+        lo[i], hi[i] = x, y
+    return lo, hi
+
+
 def _add_body_args(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("body")
     g.add_argument("--height", type=_number, help="standing height [m] (1.40-2.10, default 1.70)")
@@ -117,6 +137,13 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--limit", type=int, help="simulate only the first N trials (a quick look)")
     v.add_argument("--subjects", help="only these subjects (comma-separated ids), e.g. the held-out ones")
     v.add_argument("--out", required=True, help="output folder (trials.csv, validation.json, report.md, figures)")
+    v.add_argument(
+        "--trajectory-runs",
+        type=int,
+        default=20,
+        help="simulations of the trial with a measured CoM series, for its mean ± s.d. and SPM figure "
+        "(default 20; 0: none)",
+    )
     v.add_argument("--quiet", action="store_true", help="no progress bar")
 
     c = sub.add_parser("calibrate", help="fit model parameters to the human trials (PSO or CMA-ES)")
@@ -135,6 +162,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     c.add_argument("--params", help="base parameter TOML (default: the package's parameter set)")
     c.add_argument("--angles", default="0,45,90,135,180", help="push directions to calibrate on [deg]")
+    c.add_argument(
+        "--bounds",
+        help="search ranges that narrow the parameter bounds, e.g. a_PUSH=0.8:1.25,T=0.3:1.0 "
+        "(default: the parameter set's own bounds, listed in the README)",
+    )
     c.add_argument("--max-trials", type=int, default=10, help="trials drawn from the calibration subjects (default 10)")
     c.add_argument("--val-fraction", type=float, default=0.3, help="fraction of subjects held out (default 0.3)")
     c.add_argument("--seed", type=int, default=0, help="seeds the split, the trial draw and the optimizer")
@@ -232,6 +264,7 @@ def _cmd_validate(args) -> int:
     from pushrecovery.data.trials import default_data_dir, load_trials
     from pushrecovery.io.run_folder import check_writable
     from pushrecovery.params import default_params, load_params
+    from pushrecovery.validation.trajectories import COM_FILE, FORCE_FILE, compare_trajectory
 
     path = Path(args.trials) if args.trials else default_data_dir()
     trials, rejected = load_trials(path, strict=False)
@@ -255,7 +288,15 @@ def _cmd_validate(args) -> int:
     t0 = time.perf_counter()
     results = run_validation(trials, params, workers=args.workers, progress=not args.quiet and sys.stderr.isatty())
     summary = summarize(results, params)
-    write_validation(out, results, summary, rejected)
+    trajectory = None
+    folder = path if path.is_dir() else path.parent
+    if args.trajectory_runs < 0:
+        raise PushRecoveryError(f"--trajectory-runs {args.trajectory_runs}: must be 0 (off) or more")
+    if args.trajectory_runs and all((folder / f).is_file() for f in (COM_FILE, FORCE_FILE)):
+        every = load_trials(path, strict=False)[0]  # the series' trial is found in the whole table
+        trajectory = compare_trajectory(folder, every, params, n=args.trajectory_runs)
+        summary["com_trajectory"] = trajectory[0]
+    write_validation(out, results, summary, rejected, trajectory)
     if not args.quiet:
         st = summary["step_trigger"]
         print(
@@ -267,15 +308,14 @@ def _cmd_validate(args) -> int:
 
 
 def _cmd_calibrate(args) -> int:
-    import random
 
     from pushrecovery.calibration.cost import CostWeights, DaskEvaluator, JointStageWeights, LocalEvaluator
-    from pushrecovery.calibration.optimize import calibrate, write_history_plot
-    from pushrecovery.data.trials import default_data_dir, load_trials, subject_split
+    from pushrecovery.calibration.optimize import calibrate, check_bounds, write_history_plot
+    from pushrecovery.data.scenario import trial_sim_config
+    from pushrecovery.data.trials import default_data_dir, load_trials, stratified_sample, subject_split
     from pushrecovery.errors import check_choice
     from pushrecovery.io.run_folder import check_writable
     from pushrecovery.params import ModelParams, default_params, load_params, write_params
-    from pushrecovery.sim.config import SimConfig
 
     check_choice("optimizer", args.optimizer, ("pso", "cma"))
     check_choice("stage", args.stage, ("model", "joint"))
@@ -299,7 +339,8 @@ def _cmd_calibrate(args) -> int:
     pool = [t for t in cal if t.angle in angles]
     if not pool:
         raise PushRecoveryError(f"no calibration trial at angles {sorted(angles)}")
-    chosen = random.Random(args.seed).sample(pool, min(args.max_trials, len(pool)))
+    chosen = stratified_sample(pool, args.max_trials, seed=args.seed)
+    bounds = check_bounds(names, _parse_bounds(args.bounds, names)) if args.bounds else None
     base = load_params(args.params) if args.params else default_params()
     out = Path(args.out)
     check_writable(out)
@@ -318,8 +359,9 @@ def _cmd_calibrate(args) -> int:
             resume=args.resume,
             optimizer=args.optimizer,
             progress=not args.quiet and sys.stderr.isatty(),
-            sim=SimConfig(duration=args.sim_duration),
+            sim=trial_sim_config(args.sim_duration),
             weights=weights,
+            bounds=bounds,
         )
     finally:
         evaluator.close()

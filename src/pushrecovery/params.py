@@ -50,9 +50,10 @@ class ModelParams:
     a_VEL: float = 40.0
     a_CoM: float = 40.0
     a_PUSH: float = 1.0
-    crossover_speed: float = 0.15
+    crossover_speed: float = 0.4
     w_capture: float = 1.0
     capture_margin: float = 0.05
+    capture_margin_side: float = 0.2
     closing_distance: float = 0.6
     kp_waist: float = 700.0
     kd_waist: float = 80.0
@@ -61,7 +62,7 @@ class ModelParams:
     kp_knee: float = 900.0
     kd_knee: float = 80.0
     kp_ankle: float = 800.0
-    kd_ankle: float = 150.0
+    kd_ankle: float = 80.0
     kp_swing_hip: float = 400.0
     kd_swing_hip: float = 40.0
     kp_swing_knee: float = 300.0
@@ -132,7 +133,12 @@ BOUNDS: dict[str, Bound] = {
     "a_CoM": Bound(0.0, 600.0, "N/m", "CoM driving F_CoM = a_CoM (m/70 kg) (x_des - x_CoM) while stepping (eq. 12)"),
     "a_PUSH": Bound(0.2, 3.0, "-", "push gain: the simulated push is a_PUSH times the requested one (1 = physical)"),
     "w_capture": Bound(0.0, 1.0, "-", "foot placement: 0 = eq. 6 alone, 1 = XCoM at touch-down + margin (ours)"),
-    "capture_margin": Bound(0.0, 0.3, "m", "distance beyond the predicted XCoM the foot lands (1.75 m body)"),
+    "capture_margin": Bound(
+        0.0, 0.3, "m", "forward/backward distance beyond the predicted XCoM the foot lands (1.75 m body)"
+    ),
+    "capture_margin_side": Bound(
+        0.0, 0.4, "m", "sideways distance beyond the predicted XCoM the foot lands (1.75 m body)"
+    ),
     "crossover_speed": Bound(0.0, 2.0, "m/s", "lateral CoM speed at trigger above which a crossover step is taken"),
     "closing_distance": Bound(0.05, 1.0, "-", "feet farther apart than this fraction of H get a closing step"),
     **_gain_bounds(),

@@ -34,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pushrecovery.data.trials import Trial
+from pushrecovery.data.trials import CAPTURE_RATE, Trial
 from pushrecovery.errors import PushRecoveryError
 from pushrecovery.params import ModelParams
 
@@ -78,11 +78,10 @@ def _simulate_trial(trial: Trial, params: ModelParams) -> dict:
     from pushrecovery.api import simulate
     from pushrecovery.body.character import make_character
     from pushrecovery.body.joints import DOF_NAMES
-    from pushrecovery.data.scenario import trial_scenario
-    from pushrecovery.sim.config import SimConfig
+    from pushrecovery.data.scenario import trial_scenario, trial_sim_config
     from pushrecovery.validation.torque_limits import check_recording
 
-    scen = trial_scenario(trial, sim=SimConfig(stop_after_rest=1.0), params=params)
+    scen = trial_scenario(trial, sim=trial_sim_config(), params=params)
     ch = _CHARACTERS.get(scen.body)
     if ch is None:
         ch = _CHARACTERS[scen.body] = make_character(scen.body)
@@ -214,8 +213,15 @@ def _clean(x):
     return x
 
 
-def write_validation(out: Path, results: list[dict], summary: dict, rejected: list[tuple[int, str]]) -> None:
-    """trials.csv, validation.json, figures and report.md into ``out`` (atomically per file)."""
+def write_validation(
+    out: Path, results: list[dict], summary: dict, rejected: list[tuple[int, str]], trajectory=None
+) -> None:
+    """trials.csv, validation.json, figures and report.md into ``out`` (atomically per file).
+
+    ``trajectory``: optional result of
+    :func:`pushrecovery.validation.trajectories.compare_trajectory`, drawn as
+    ``trajectory.png`` (its summary is ``summary["com_trajectory"]``).
+    """
     from pushrecovery.validation.metrics import plot_confusion, plot_scatter
 
     out.mkdir(parents=True, exist_ok=True)
@@ -241,6 +247,11 @@ def write_validation(out: Path, results: list[dict], summary: dict, rejected: li
             out / "displacement.png",
             title="final CoM displacement, trials where the person stepped",
         )
+    if trajectory is not None:
+        from pushrecovery.validation.trajectories import plot_trajectories
+
+        info, time, curves, measured, spm = trajectory
+        plot_trajectories(time, curves, measured, out / "trajectory.png", spm, title=info["trial"])
     _report(out, summary, rejected)
 
 
@@ -317,9 +328,34 @@ def _report(out: Path, s: dict, rejected) -> None:
         "",
         f"Step type agreement (both stepped, n = {s['crossover_agreement_n']}): {_fmt(s['crossover_agreement'])}",
         "",
-        "CoM trajectories: the data hold one CoM series with a known push (trial_com.csv); an SPM "
-        "two-sample test needs groups of curves, so none is reported here.",
     ]
+    tr = s.get("com_trajectory")
+    if tr is None:
+        lines += [
+            "",
+            "CoM trajectory: no measured CoM series with its force series next to the trials (or --trajectory-runs 0).",
+        ]
+    else:
+        spm = tr["spm"]
+        verdict = "not tested" if spm is None else ("differ" if spm["h0_rejected"] else "no difference found")
+        where = (
+            ""
+            if not spm or not spm["clusters"]
+            else " over " + ", ".join(f"{a / CAPTURE_RATE:.2f}-{b / CAPTURE_RATE:.2f} s" for a, b, _ in spm["clusters"])
+        )
+        lines += [
+            "",
+            "## CoM trajectory of the trial with a measured series (paper Figs. 11-12)",
+            "",
+            f"{tr['trial']} ({tr['body']['height_m']:g} m, {tr['body']['mass_kg']:g} kg), pushed with the measured force "
+            f"series; {tr['runs']} runs with a varied push (s.d.: direction {tr['spread_sd']['angle_deg']:g} deg, height "
+            f"{tr['spread_sd']['height_m']:g} m, force {tr['spread_sd']['force_scale']:g}), outcomes {tr['outcomes']}. "
+            f"Displacement after {tr['window_s']:.2f} s: measured {tr['measured_final_m']:.3f} m, simulated "
+            f"{tr['simulated_final_mean_m']:.3f} ± {tr['simulated_final_sd_m']:.3f} m; RMS difference of the mean "
+            f"{tr['rms_difference_m']:.3f} m. SPM{{t}} one-sample test against the measured curve: {verdict}{where}.",
+            "",
+            "![trajectory](trajectory.png)",
+        ]
     if rejected:
         lines += ["", "## Rows not simulated", ""] + [f"- row {r}: {why}" for r, why in rejected]
     (out / "report.md").write_text("\n".join(lines) + "\n")

@@ -170,7 +170,9 @@ def _fingerprint(**parts) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def _check_bounds(names: tuple[str, ...], bounds) -> tuple[np.ndarray, np.ndarray]:
+def check_bounds(names: tuple[str, ...], bounds) -> tuple[np.ndarray, np.ndarray]:
+    """(lower, upper) search bounds of ``names``: ``bounds`` ((lo...), (hi...)), each pair
+    increasing and within the parameter's own range, or the parameters' own ranges."""
     if not names:
         raise PushRecoveryError("calibrate: give at least one parameter name")
     unknown = [n for n in names if n not in BOUNDS]
@@ -250,7 +252,7 @@ def calibrate(
     from pushrecovery.sim.config import SimConfig
 
     names = tuple(names)
-    lo, hi = _check_bounds(names, bounds)
+    lo, hi = check_bounds(names, bounds)
     if optimizer not in OPTIMIZERS:
         raise PushRecoveryError(f"calibrate: optimizer {optimizer!r} is not one of {', '.join(OPTIMIZERS)}")
     min_particles = 2 if optimizer == "cma" else 1

@@ -237,11 +237,16 @@ class RecoveryController(Controller):
         fwd, right = heading_frame(self.yaw)
         v_r = float(vel[:2] @ right)
         if abs(v_r) > 0.5 * abs(float(vel[:2] @ fwd)) or abs(v_r) > self.p.crossover_speed:
-            # Lateral: the CoM loads the leg on the side of motion, so the unloaded leg moves
-            # first — across the stance leg (crossover) when fast, else next to it (a side
-            # step; the loaded leg then steps out sideways on the next step).
+            # Lateral: the CoM loads the leg on the side of motion. Fast, the unloaded leg
+            # crosses in front of it (crossover); slower, the loaded leg steps straight
+            # out (a side step: lifting it puts the body on the other foot, which falls
+            # it further the way it goes, so the step lands wide, see _capture). The
+            # other side-step form, the unloaded leg first stepping in beside the loaded
+            # one, was tried and fell more often (BENCHMARKS.md).
             toward = "r" if v_r > 0 else "l"
-            return other(toward), abs(v_r) > self.p.crossover_speed
+            if abs(v_r) > self.p.crossover_speed:
+                return other(toward), True
+            return toward, False
         # forward / backward: the trailing foot (farther behind along the motion) steps;
         # with the feet side by side, the less loaded one
         speed = float(np.hypot(vel[0], vel[1]))
@@ -252,7 +257,7 @@ class RecoveryController(Controller):
                 return ("r" if behind["r"] > behind["l"] else "l"), False
         return ("r" if fz["r"] <= fz["l"] else "l"), False
 
-    def _start_step(self, side, crossover, t, d, com, vel, sole, closing=False):
+    def _start_step(self, side, crossover, t, d, com, vel, sole, closing=False, must_step=False):
         stance = other(side)
         if closing:
             # Under the body: on one foot the CoM, behind the lead foot by x0, falls back
@@ -287,7 +292,10 @@ class RecoveryController(Controller):
                 ),
             )
             if plan.duration < self.p.T_f:
-                return False  # micro-step filter
+                if not must_step:
+                    return False  # micro-step filter
+                # the CoM is outside the support: a slow body must step too, taking T_f
+                plan = dataclasses.replace(plan, duration=self.p.T_f)
         self.plan = plan
         self._ds_pel = None
         self.last_swing = side
@@ -313,7 +321,16 @@ class RecoveryController(Controller):
         hx, hy = self.foot_half
         p0 = stance_sole[:2] + min(max(float(rel @ right), -hx), hx) * right + min(max(float(rel @ fwd), -hy), hy) * fwd
         xi = p0 + (xi0 - p0) * math.exp(self.omega0 * max(t_remaining, 0.0))
-        return xi, self.p.capture_margin * self.H / 1.75, self.p.w_capture
+        # Hof's offset beyond the XCoM, along the motion: forward/backward and sideways
+        # parts with their own size (a lateral step must also stop the push that is
+        # still acting and the closing leg's swing, which a wider landing does)
+        speed = float(np.hypot(*v_body[:2]))
+        u = v_body[:2] / speed if speed > 1e-9 else np.zeros(2)
+        scale = self.H / 1.75
+        margin = scale * (
+            self.p.capture_margin * float(u @ fwd) * fwd + self.p.capture_margin_side * float(u @ right) * right
+        )
+        return xi, margin, self.p.w_capture
 
     def _detour(self, plan: StepPlan, stance_sole: np.ndarray) -> float:
         """Bulge of the swing path [m]: non-zero when the foot crosses the stance foot's
@@ -358,7 +375,9 @@ class RecoveryController(Controller):
         if tr.start:
             if cross is None:  # a re-step with the other leg: never a crossover
                 cross = False
-            if not self._start_step(tr.side, cross, t, d, com, vel, sole):
+            # the micro-step filter passes over a slow body whose CoM has left the
+            # support (DtB < 0): it falls unless it steps, however slowly it moves
+            if not self._start_step(tr.side, cross, t, d, com, vel, sole, must_step=not bm.inside):
                 self.sm.cancel()
                 self.traj = None
         elif tr.stop:

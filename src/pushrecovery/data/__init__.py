@@ -6,7 +6,7 @@ it is read from :func:`default_data_dir` (``$PUSHRECOVERY_DATA``, or
 """
 
 from pushrecovery.data.scenario import power_sine_exponent, power_sine_profile, trial_push, trial_scenario
-from pushrecovery.data.trials import Trial, default_data_dir, load_series, load_trials, subject_split
+from pushrecovery.data.trials import Trial, default_data_dir, load_series, load_trials, stratified_sample, subject_split
 
 __all__ = [
     "Trial",
@@ -15,6 +15,7 @@ __all__ = [
     "load_trials",
     "power_sine_exponent",
     "power_sine_profile",
+    "stratified_sample",
     "subject_split",
     "trial_push",
     "trial_scenario",

@@ -91,6 +91,18 @@ def trial_push(trial: Trial) -> PushConfig:
     )
 
 
+def trial_sim_config(duration: float = 5.0):
+    """The simulation settings of validation and calibration runs (the same for both).
+
+    ``duration`` [s] as the trials (5 s); a run stops 1 s after the body has come to rest
+    (see :class:`~pushrecovery.sim.config.SimConfig`), and 0.5 s after a fall, which is
+    enough to see it: the time after either changes no outcome the comparison uses.
+    """
+    from pushrecovery.sim.config import SimConfig
+
+    return SimConfig(duration=duration, stop_after_rest=1.0, after_fall=0.5)
+
+
 def trial_scenario(trial: Trial, sim=None, params=None):
     """A :class:`~pushrecovery.api.Scenario` of the trial: its subject's body and its push.
 

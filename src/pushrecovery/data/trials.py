@@ -391,3 +391,43 @@ def subject_split(trials: list[Trial], fraction: float, seed: int) -> tuple[list
     rng = np.random.default_rng(seed)
     val = {subjects[i] for i in rng.permutation(len(subjects))[:n_val]}
     return [t for t in trials if t.subject not in val], [t for t in trials if t.subject in val]
+
+
+def stratified_sample(trials: list[Trial], n: int, seed: int) -> list[Trial]:
+    """Draw ``n`` trials spread evenly over push directions, then intensities.
+
+    Each round takes one trial from every direction (in a seeded random order); a
+    direction gives its intensities in turn (PL, PM, PH from a seeded offset), and each
+    (direction, intensity) cell its trials in a seeded random order; the picks alternate
+    between measured steppers and non-steppers where the cell has both. So 10 trials
+    from the five directions hold two of each direction, at two intensities, about half
+    of them steppers, where a plain random draw can miss a direction. Deterministic in ``seed``
+    and the input.
+    """
+    if n < 1:
+        raise PushRecoveryError(f"sample size {n!r}: must be at least 1")
+    rng = np.random.default_rng(seed)
+    cells: dict[float, dict[str, list[Trial]]] = {}
+    for t in trials:
+        cells.setdefault(t.angle, {}).setdefault(t.intensity, []).append(t)
+    queues: dict[float, list[list[Trial]]] = {}
+    for angle in sorted(cells):
+        qs = [[cells[angle][i][j] for j in rng.permutation(len(cells[angle][i]))] for i in sorted(cells[angle])]
+        shift = int(rng.integers(len(qs)))
+        queues[angle] = qs[shift:] + qs[:shift]
+    angles = [sorted(cells)[i] for i in rng.permutation(len(cells))]
+    out: list[Trial] = []
+    turn = dict.fromkeys(angles, 0)
+    want = bool(rng.random() < 0.5)  # the outcome the next pick prefers; alternates
+    n = min(n, len(trials))
+    while len(out) < n:
+        for a in angles:
+            qs = [q for q in queues[a] if q]
+            if not qs or len(out) >= n:
+                continue
+            q = qs[turn[a] % len(qs)]
+            k = next((i for i, t in enumerate(q) if t.stepped == want), 0)
+            out.append(q.pop(k))
+            turn[a] += 1
+            want = not want
+    return out

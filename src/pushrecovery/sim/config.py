@@ -20,11 +20,12 @@ class SimConfig:
         rest_speed: horizontal CoM speed under which the body is at rest [m/s].
         after_fall: time simulated after a fall before the run stops [s].
         stop_after_rest: stop the run once, after the push, the body has stood at rest
-            (horizontal CoM speed below ``rest_speed``, no step under way) for this long
-            [s]; ``None`` (default) runs the whole duration. Not used by default
-            anywhere: over the 818 trials it halved the validation time (355 -> 174 s)
-            but turned one late fall (a body at rest for a second that then stepped and
-            fell) into "stood" — an early stop can hide a fall.
+            for this long [s]: horizontal CoM speed below ``rest_speed``, no step under
+            way, and a time to the support's boundary of at least 2 s where the
+            controller reports one; ``None`` (default) runs the whole duration.
+            Validation and calibration use 1 s. Without the TtBoS condition an early stop
+            hid one late fall among the 818 trials (a body creeping toward the edge of
+            its support at under 5 cm/s, which then stepped and fell).
     """
 
     duration: float = 5.0

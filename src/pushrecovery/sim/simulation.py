@@ -33,6 +33,10 @@ from pushrecovery.push.push import Push, apply_push
 from pushrecovery.sim.config import SimConfig, substeps
 from pushrecovery.sim.recording import Recording
 
+#: smallest time to the support's boundary [s] of a rest that counts for
+#: ``SimConfig.stop_after_rest`` (a controller that reports ``ttbos_s``).
+REST_TTBOS = 2.0
+
 
 @dataclass
 class RunEvents:
@@ -107,6 +111,7 @@ class Simulation:
         quiet_from = push.end if push is not None else cfg.settle
         rest2 = cfg.rest_speed**2
         rest_since = None
+        ttbos = None  # the controller's recorded TtBoS, once it reports one
         i_vel = sensors.com_vel.start
         if ground:
             i_all, i_right, i_left = (sensors.floor_contacts.start, sensors.grf[0].start, sensors.grf[1].start)
@@ -127,6 +132,7 @@ class Simulation:
                     extras_names = list(ex)
                     for a in extras_names:
                         rec.extras[a] = np.full(n_ticks, np.nan)
+                    ttbos = rec.extras.get("ttbos_s")
                 for a in extras_names:
                     rec.extras[a][k] = ex[a]
             if cmd.kp is not None:
@@ -162,10 +168,12 @@ class Simulation:
             if stop_at is not None and t >= stop_at - 1e-12:
                 break
             if rest_needed is not None and t >= quiet_from and rec.state[k] == STANDING:
+                # at rest: slow, and not creeping toward the edge of the support (a slow
+                # creep can end in a late step: the controller's TtBoS, where it gives one,
+                # must be at least REST_TTBOS)
                 v = rec.sensordata[k, i_vel : i_vel + 2]
-                rest_since = (
-                    (rest_since if rest_since is not None else t) if v[0] * v[0] + v[1] * v[1] < rest2 else None
-                )
+                slow = v[0] * v[0] + v[1] * v[1] < rest2 and (ttbos is None or ttbos[k] >= REST_TTBOS)
+                rest_since = (rest_since if rest_since is not None else t) if slow else None
                 if rest_since is not None and t - rest_since >= rest_needed - 1e-12:
                     break
             elif rest_needed is not None:

@@ -82,8 +82,9 @@ def plan_step(
         hip_width: lateral distance between the hip joints [m].
         foot_length: sole length [m].
         crossover: the swing leg crosses the stance leg.
-        capture: optional (XCoM at touch-down (2,) [m], margin [m], weight w in [0, 1]):
-            the target becomes (1 - w) eq. 6 + w (XCoM_td + margin v/|v|).
+        capture: optional (XCoM at touch-down (2,) [m], margin, weight w in [0, 1]):
+            the target becomes (1 - w) eq. 6 + w (XCoM_td + offset), the offset being
+            margin v/|v| for a scalar margin [m] or the margin itself for a (2,) vector.
     """
     v = np.asarray(com_vel, float)[:2]
     target = np.asarray(swing_foot, float) + a1 * height * v
@@ -91,9 +92,11 @@ def plan_step(
         # blend toward the capture target: the XCoM predicted at touch-down plus a margin
         # along the motion (Hof's constant offset beyond the XCoM)
         xcom_td, margin, w = capture
-        speed = float(np.hypot(*v))
-        u = v / speed if speed > 1e-9 else np.zeros(2)
-        target = (1.0 - w) * target + w * (np.asarray(xcom_td, float) + margin * u)
+        offset = np.asarray(margin, float)
+        if offset.ndim == 0:
+            speed = float(np.hypot(*v))
+            offset = offset * (v / speed if speed > 1e-9 else np.zeros(2))
+        target = (1.0 - w) * target + w * (np.asarray(xcom_td, float) + offset)
     fwd, right = heading_frame(yaw)
     rel = target - stance_foot
     f, r = float(rel @ fwd), float(rel @ right)

@@ -1,0 +1,275 @@
+"""CoM trajectory of the one trial with a measured force series, measured vs simulated
+(paper Figs. 11-12).
+
+The data hold one trial with both its CoM (``trial_com.csv``, 3 rows x, y, z [m], y the
+push direction) and its push force (``trial_force.csv``) at 200 Hz. Its subject is not
+named in the files; :func:`identify_trial` finds its table row by the push's peak force
+and impulse and the CoM's final travel (for the shared data: BAB0597A PH90_2, a 1.74 m /
+68.2 kg subject, peak 148.4 vs 148.7 N, impulse 40.3 vs 40.5 N·s).
+
+The simulation pushes that subject's body with the *measured* force series (not a fitted
+shape), from behind (90 deg). A single person gives a single curve; the simulation gives
+a distribution, from ``n`` runs whose push varies the way a hand-held pole push does
+between repetitions: direction ±5 deg, height of the point of application ±3 cm,
+force scale ±5 % (standard deviations; normal draws from a seeded generator). Those
+spreads are our assumptions, stated, not measured.
+
+Comparison, from the push onset (force above 5 % of its peak) for ``window`` seconds:
+
+* mean ± s.d. of the simulated displacement along the push, with the measured curve;
+* SPM{t} one-sample test (spm1d) of the simulated curves against the measured curve as
+  the datum: H0 "the simulation's mean trajectory equals the measured one"; its
+  supra-threshold clusters are the time intervals where they differ (α = 0.05, two-tailed).
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from pushrecovery.data.trials import CAPTURE_RATE, Trial, load_series
+from pushrecovery.errors import PushRecoveryError, check_range
+
+COM_FILE, FORCE_FILE = "trial_com.csv", "trial_force.csv"
+ONSET_FRACTION = 0.05  #: the push starts where the force first exceeds this fraction of its peak
+SPREAD = {"angle_deg": 5.0, "height_m": 0.03, "force_scale": 0.05}  #: s.d. of the push variations
+
+
+@dataclass(frozen=True)
+class MeasuredTrajectory:
+    """The measured series, from the push onset.
+
+    Attributes:
+        time: (N,) [s] from the onset.
+        displacement: (N,) CoM displacement along the push (+y) from its onset value [m].
+        onset: onset time in the series [s].
+        peak_force, impulse: of the force series [N], [N·s].
+        final_displacement: horizontal CoM travel, last sample minus onset [m].
+        force_file: the force series' path.
+    """
+
+    time: np.ndarray
+    displacement: np.ndarray
+    onset: float
+    peak_force: float
+    impulse: float
+    final_displacement: float
+    force_file: Path
+
+
+def measured_trajectory(data_dir: str | Path) -> MeasuredTrajectory:
+    """Read ``trial_com.csv`` and ``trial_force.csv`` of ``data_dir`` (see module doc)."""
+    root = Path(data_dir)
+    com = load_series(root / COM_FILE)  # (3, N)
+    force = load_series(root / FORCE_FILE)[0]
+    peak = float(force.max())
+    if not peak > 0:
+        raise PushRecoveryError(f"{root / FORCE_FILE}: the force series has no positive value")
+    k0 = int(np.argmax(force > ONSET_FRACTION * peak))
+    t = np.arange(com.shape[1]) / CAPTURE_RATE
+    onset = k0 / CAPTURE_RATE
+    impulse = float(np.trapezoid(np.clip(force, 0.0, None), dx=1.0 / CAPTURE_RATE))
+    xy = com[:2, k0:] - com[:2, k0 : k0 + 1]
+    return MeasuredTrajectory(
+        time=t[k0:] - onset,
+        displacement=xy[1].copy(),
+        onset=onset,
+        peak_force=peak,
+        impulse=impulse,
+        final_displacement=float(np.hypot(*xy[:, -1])),
+        force_file=root / FORCE_FILE,
+    )
+
+
+def identify_trial(trials: list[Trial], measured: MeasuredTrajectory) -> Trial:
+    """The table row of the series: least relative error over peak force, impulse and
+    final CoM displacement (each normalised by the measured value)."""
+    if not trials:
+        raise PushRecoveryError("no trials to match the CoM series against")
+
+    def err(t: Trial) -> float:
+        return (
+            ((t.peak_force - measured.peak_force) / measured.peak_force) ** 2
+            + ((t.impulse - measured.impulse) / measured.impulse) ** 2
+            + ((t.final_displacement - measured.final_displacement) / max(measured.final_displacement, 1e-6)) ** 2
+        )
+
+    return min(trials, key=err)
+
+
+def simulated_trajectories(
+    trial: Trial,
+    measured: MeasuredTrajectory,
+    params=None,
+    n: int = 20,
+    seed: int = 0,
+    window: float = 3.0,
+    spread: dict | None = None,
+) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """``n`` simulations of the trial with the measured force series (see module doc).
+
+    Returns:
+        (time (T,) [s] from the onset, on a 200 Hz grid up to ``window``; curves (n, T)
+        displacement along the push [m]; outcomes (n,) "stood" / "stepped" / "fell").
+    """
+    from pushrecovery.api import Scenario, simulate
+    from pushrecovery.body.character import make_character
+    from pushrecovery.body.model import BodyConfig, default_push_height
+    from pushrecovery.data.scenario import PUSH_START
+    from pushrecovery.params import default_params
+    from pushrecovery.push.push import PushConfig, direction_vector
+    from pushrecovery.sim.config import SimConfig
+
+    if not isinstance(n, int) or n < 1:
+        raise PushRecoveryError(f"trajectory runs n = {n!r}: must be an integer >= 1")
+    check_range("trajectory window", window, 0.0, 60.0, unit="s", lo_open=True)
+    sd = {**SPREAD, **(spread or {})}
+    params = params or default_params()
+    body = BodyConfig(trial.height, trial.mass)
+    ch = make_character(body)
+    rng = np.random.default_rng(seed)
+    grid = np.arange(0.0, window + 1e-9, 1.0 / CAPTURE_RATE)
+    # the pulse itself: from the onset to the last sample above 5 % of the peak, its
+    # noise below zero clipped (a pole only pushes), written to a scratch file
+    force = load_series(measured.force_file)[0]
+    k0 = int(round(measured.onset * CAPTURE_RATE))
+    k1 = len(force) - int(np.argmax(force[::-1] > ONSET_FRACTION * measured.peak_force))
+    pulse = np.clip(force[k0:k1], 0.0, None)
+    scratch = tempfile.TemporaryDirectory(prefix="pushrecovery-")
+    pulse_file = Path(scratch.name) / "pulse.csv"
+    pulse_file.write_text("\n".join(f"{v:.6g}" for v in pulse) + "\n")
+    base_push = PushConfig(angle=trial.angle, start=PUSH_START, profile="file", file=str(pulse_file), duration=None)
+    onset = PUSH_START
+    duration = max(5.0, onset + window + 0.1)
+    u = direction_vector(trial.angle)[:2]
+    curves, outcomes = [], []
+    for _ in range(n):
+        da, dh, ds = rng.normal(size=3)
+        push = replace(
+            base_push,
+            angle=trial.angle + sd["angle_deg"] * da,
+            point_height=default_push_height(trial.height) + sd["height_m"] * dh,
+            force=measured.peak_force * max(0.5, 1.0 + sd["force_scale"] * ds),
+        )
+        r = simulate(Scenario(body=body, push=push, sim=SimConfig(duration=duration), params=params), character=ch)
+        rec = r.recording
+        along = rec.com[:, :2] @ u  # along the nominal push direction [m]
+        along = along - np.interp(onset, rec.time, along)
+        curves.append(np.interp(onset + grid, rec.time, along))
+        outcomes.append(r.summary["outcome"])
+    scratch.cleanup()
+    return grid, np.array(curves), outcomes
+
+
+def spm_one_sample(curves: np.ndarray, datum: np.ndarray, alpha: float = 0.05) -> dict:
+    """SPM{t} one-sample test of ``curves`` (n, T) against the curve ``datum`` (T,).
+
+    Wraps ``spm1d.stats.ttest(curves, datum).inference(alpha, two_tailed=True)``.
+    Returns the keys of :func:`pushrecovery.validation.metrics.spm_ttest2` (``t``
+    positive where the curves' mean exceeds the datum). Needs n >= 2 and curves that
+    are not all identical.
+    """
+    import spm1d
+
+    Y = np.asarray(curves, dtype=float)
+    y0 = np.asarray(datum, dtype=float)
+    if Y.ndim != 2 or y0.shape != (Y.shape[1],):
+        raise PushRecoveryError(f"curves must be (n, T) and the datum (T,), got {Y.shape} and {y0.shape}")
+    if Y.shape[0] < 2:
+        raise PushRecoveryError(f"a one-sample SPM test needs at least 2 curves, got {Y.shape[0]}")
+    if not (np.isfinite(Y).all() and np.isfinite(y0).all()):
+        raise PushRecoveryError("curves and datum must be finite")
+    check_range("alpha", alpha, 0.0, 1.0, lo_open=True)
+    ti = spm1d.stats.ttest(Y, y0).inference(alpha, two_tailed=True)
+    return {
+        "t": np.asarray(ti.z, dtype=float),
+        "threshold": float(ti.zstar),
+        "clusters": [(float(c.endpoints[0]), float(c.endpoints[1]), float(c.P)) for c in ti.clusters],
+        "cluster_signs": [int(c.csign) for c in ti.clusters],
+        "h0_rejected": bool(ti.h0reject),
+        "alpha": float(alpha),
+        "df": tuple(float(v) for v in np.atleast_1d(ti.df)),
+    }
+
+
+def plot_trajectories(time, curves, measured_curve, png, spm: dict | None = None, title: str = "") -> Path:
+    """Simulated mean ± s.d. band (red) with the measured curve (blue), SPM clusters
+    shaded (paper Figs. 11-12 on one trial)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    curves = np.atleast_2d(curves)
+    fig = Figure(figsize=(7.0, 4.2))
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    mean = curves.mean(axis=0)
+    sd = curves.std(axis=0, ddof=1) if curves.shape[0] > 1 else np.zeros_like(mean)
+    ax.fill_between(time, mean - sd, mean + sd, color="tab:red", alpha=0.25, lw=0)
+    ax.plot(time, mean, color="tab:red", lw=2, label=f"simulated mean ± s.d. (n = {curves.shape[0]})")
+    ax.plot(time, measured_curve, color="tab:blue", lw=2, label="measured")
+    heading = title
+    if spm is not None:
+        dt = time[1] - time[0] if len(time) > 1 else 0.0
+        for i, (a, b, _p) in enumerate(spm["clusters"]):
+            ax.axvspan(a * dt, b * dt, color="0.5", alpha=0.25, lw=0, label="SPM cluster" if i == 0 else None)
+        verdict = "differ (H0 rejected)" if spm["h0_rejected"] else "no difference found (H0 not rejected)"
+        heading = f"{heading}\nSPM{{t}} one-sample, α = {spm['alpha']:g}: {verdict}"
+    ax.set_xlabel("time from push onset [s]")
+    ax.set_ylabel("CoM displacement along the push [m]")
+    ax.set_title(heading, fontsize=9)
+    ax.legend(loc="best", fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    png = Path(png)
+    fig.savefig(png, dpi=110)
+    return png
+
+
+def compare_trajectory(data_dir, trials: list[Trial], params=None, n: int = 20, seed: int = 0, window: float = 3.0):
+    """Everything above for ``data_dir``: (summary dict, time, curves, measured curve on
+    the same grid). The summary holds the trial, the runs' outcomes, the RMS and final
+    differences of the mean from the measured curve [m] and the SPM result (without its
+    t curve)."""
+    m = measured_trajectory(data_dir)
+    if m.time[-1] < window:
+        window = float(m.time[-1])
+    trial = identify_trial(trials, m)
+    time, curves, outcomes = simulated_trajectories(trial, m, params, n=n, seed=seed, window=window)
+    measured_curve = np.interp(time, m.time, m.displacement)
+    spm = None
+    if n >= 2 and np.ptp(curves[:, 1:], axis=0).min() > 0:
+        # from the second sample: at the onset every curve is 0 by construction (no variance)
+        spm = spm_one_sample(curves[:, 1:], measured_curve[1:])
+        spm["clusters"] = [(a + 1.0, b + 1.0, p) for a, b, p in spm["clusters"]]
+        spm["t"] = np.concatenate([[0.0], spm["t"]])
+    mean = curves.mean(axis=0)
+    summary = {
+        "trial": f"{trial.subject} {trial.push_name}",
+        "body": {"height_m": trial.height, "mass_kg": trial.mass},
+        "runs": n,
+        "seed": seed,
+        "spread_sd": dict(SPREAD),
+        "window_s": window,
+        "outcomes": {k: outcomes.count(k) for k in sorted(set(outcomes))},
+        "measured_final_m": float(measured_curve[-1]),
+        "simulated_final_mean_m": float(mean[-1]),
+        "simulated_final_sd_m": float(curves[:, -1].std(ddof=1)) if n > 1 else 0.0,
+        "rms_difference_m": float(math.sqrt(np.mean((mean - measured_curve) ** 2))),
+        "spm": None if spm is None else {k: v for k, v in spm.items() if k != "t"},
+    }
+    return summary, time, curves, measured_curve, spm
+
+
+__all__ = [
+    "MeasuredTrajectory",
+    "compare_trajectory",
+    "identify_trial",
+    "measured_trajectory",
+    "plot_trajectories",
+    "simulated_trajectories",
+    "spm_one_sample",
+]

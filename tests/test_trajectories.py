@@ -1,0 +1,99 @@
+"""CoM trajectory comparison: SPM one-sample test on synthetic curves with a known
+answer, and the measured series of the shared data (skipped without it)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import run_cli
+from pushrecovery.data import load_trials
+from pushrecovery.errors import PushRecoveryError
+from pushrecovery.validation.trajectories import (
+    compare_trajectory,
+    identify_trial,
+    measured_trajectory,
+    plot_trajectories,
+    spm_one_sample,
+)
+
+DATA = Path(os.environ.get("PUSHRECOVERY_DATA", Path(__file__).resolve().parents[1].parent / "shared/data/push-trials"))
+
+
+def need_series() -> Path:
+    if not all((DATA / f).is_file() for f in ("trials.csv", "trial_com.csv", "trial_force.csv")):
+        pytest.skip(f"the push-trial data with its CoM and force series ({DATA}) is absent: set PUSHRECOVERY_DATA")
+    return DATA
+
+
+def _curves(shift: float, n: int = 12, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """n noisy copies of a smooth curve, the middle third raised by ``shift``."""
+    x = np.linspace(0.0, 1.0, 101)
+    datum = np.sin(np.pi * x)
+    bump = shift * np.exp(-(((x - 0.5) / 0.08) ** 2))
+    rng = np.random.default_rng(seed)
+    noise = np.cumsum(rng.normal(scale=0.01, size=(n, x.size)), axis=1)
+    return datum + bump + noise - noise.mean(axis=0) + rng.normal(scale=0.02, size=(n, 1)), datum
+
+
+def test_spm_one_sample_finds_a_known_difference_and_only_there():
+    Y, datum = _curves(0.5)
+    r = spm_one_sample(Y, datum)
+    assert r["h0_rejected"] and r["clusters"]
+    assert all(35 <= a and b <= 65 for a, b, _ in r["clusters"])  # around the bump at node 50
+    assert all(s == 1 for s in r["cluster_signs"])  # the curves lie above the datum there
+    same, datum = _curves(0.0)
+    assert not spm_one_sample(same, datum)["h0_rejected"]
+
+
+def test_spm_one_sample_refuses_bad_input():
+    Y, datum = _curves(0.0)
+    with pytest.raises(PushRecoveryError, match="at least 2 curves"):
+        spm_one_sample(Y[:1], datum)
+    with pytest.raises(PushRecoveryError, match="must be \\(n, T\\)"):
+        spm_one_sample(Y, datum[:-1])
+    bad = Y.copy()
+    bad[0, 3] = np.nan
+    with pytest.raises(PushRecoveryError, match="finite"):
+        spm_one_sample(bad, datum)
+
+
+def test_measured_series_is_identified_with_its_table_row():
+    root = need_series()
+    m = measured_trajectory(root)
+    assert m.time[0] == 0.0 and m.displacement[0] == 0.0
+    assert 140.0 < m.peak_force < 160.0 and 35.0 < m.impulse < 45.0  # the README's figures
+    assert 0.9 < m.final_displacement < 1.2
+    t = identify_trial(load_trials(root), m)
+    assert t.angle == 90.0  # pushed from behind, the CoM travels along +y
+    assert abs(t.peak_force - m.peak_force) / m.peak_force < 0.02
+    assert abs(t.impulse - m.impulse) / m.impulse < 0.02
+
+
+def test_compare_trajectory_and_figure(tmp_path):
+    root = need_series()
+    info, time, curves, measured, spm = compare_trajectory(root, load_trials(root), n=3, window=1.0)
+    assert curves.shape == (3, time.size) and measured.shape == time.shape
+    assert np.all(curves[:, 0] == 0.0)
+    assert sum(info["outcomes"].values()) == 3
+    # the push phase: the simulated CoM moves forward as the measured one does
+    k = int(np.searchsorted(time, 0.5))
+    assert np.all(curves[:, k] > 0.05) and measured[k] > 0.05
+    assert spm is not None and spm["t"].shape == time.shape
+    png = plot_trajectories(time, curves, measured, tmp_path / "t.png", spm, title=info["trial"])
+    assert png.stat().st_size > 10_000
+
+
+def test_validate_cli_writes_the_trajectory_section(tmp_path):
+    root = need_series()
+    out = tmp_path / "v"
+    argv = ["validate", "--trials", root, "--limit", "1", "--trajectory-runs", "2", "--workers", "1"]
+    rc, _, err = run_cli([*argv, "--out", out, "--quiet"])
+    assert rc == 0, err
+    assert (out / "trajectory.png").is_file()
+    assert "## CoM trajectory" in (out / "report.md").read_text()
+    rc, _, err = run_cli([*argv[:-4], "--trajectory-runs", "-1", "--out", tmp_path / "w", "--quiet"])
+    assert rc == 2 and "--trajectory-runs -1" in err and not (tmp_path / "w").exists()
