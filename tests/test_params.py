@@ -49,3 +49,19 @@ def test_toml_partial_and_unknown_key(tmp_path):
     f.write_text("[params]\nthreshold = 0.6\n")
     with pytest.raises(PushRecoveryError, match="unknown key 'threshold'"):
         load_params(f)
+
+
+def test_shipped_defaults_are_the_calibrated_file():
+    from pushrecovery.params import CALIBRATED_FILE, params_argument, uncalibrated_params
+
+    assert uncalibrated_params() == ModelParams() == params_argument("uncalibrated")
+    assert params_argument(None) == default_params()
+    if not CALIBRATED_FILE.is_file():
+        assert default_params() == ModelParams()
+        return
+    assert default_params() == load_params(CALIBRATED_FILE, base=ModelParams())
+    header = [ln for ln in CALIBRATED_FILE.read_text().splitlines() if ln.startswith("#")]
+    text = "\n".join(header)
+    for needed in ("pushrecovery calibrate", "seed", "calibration subjects", "held-out subjects"):
+        assert needed in text, needed
+    assert 0.8 <= default_params().a_PUSH <= 1.25  # a physical push

@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 from pushrecovery.errors import PushRecoveryError
+from pushrecovery.params import params_argument
 
 
 class _Parser(argparse.ArgumentParser):
@@ -26,6 +27,12 @@ def _number(text: str) -> float:
         return float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+
+
+PARAMS_HELP = (
+    "parameter TOML file ([params] table), or 'uncalibrated' for the calibration's starting values "
+    "(default: the package's calibrated set)"
+)
 
 
 def _parse_bounds(text: str, names: tuple[str, ...]) -> tuple[list[float], list[float]]:
@@ -121,7 +128,7 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--profile", default="triangle", help="push profile (default triangle)")
     w.add_argument("--height", type=_number, default=1.70, help="body height [m] (default 1.70)")
     w.add_argument("--mass", type=_number, default=70.0, help="body mass [kg] (default 70)")
-    w.add_argument("--params", help="parameter TOML file (default: the package's parameter set)")
+    w.add_argument("--params", help=PARAMS_HELP)
     w.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="worker processes (default: all cores)")
     w.add_argument("--out", required=True, help="output folder (sweep.csv, sweep.json, balance_map.png)")
     w.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -132,7 +139,7 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument(
         "--trials", help="trial folder or trials.csv (default $PUSHRECOVERY_DATA or ../shared/data/push-trials)"
     )
-    v.add_argument("--params", help="parameter TOML file (default: the package's parameter set)")
+    v.add_argument("--params", help=PARAMS_HELP)
     v.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="worker processes (default: all cores)")
     v.add_argument("--limit", type=int, help="simulate only the first N trials (a quick look)")
     v.add_argument("--subjects", help="only these subjects (comma-separated ids), e.g. the held-out ones")
@@ -160,7 +167,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="parameters to fit, comma-separated (default: a_VEL,a_CoM,S,H_s,a_PUSH,T_f "
         "for the model stage, the stance and swing leg gains for the joint stage)",
     )
-    c.add_argument("--params", help="base parameter TOML (default: the package's parameter set)")
+    c.add_argument("--params", help="base parameter set: " + PARAMS_HELP)
     c.add_argument("--angles", default="0,45,90,135,180", help="push directions to calibrate on [deg]")
     c.add_argument(
         "--bounds",
@@ -229,12 +236,11 @@ def _cmd_sweep(args) -> int:
     from pushrecovery.analysis.sweep import SweepSpec, parse_range, plot_balance_map, run_sweep
     from pushrecovery.body.model import BodyConfig
     from pushrecovery.errors import check_choice
-    from pushrecovery.params import default_params, load_params
     from pushrecovery.push.profile import PROFILES
 
     check_choice("profile", args.profile, PROFILES[:4])
     body = BodyConfig(height=args.height, mass=args.mass)
-    params = load_params(args.params) if args.params else default_params()
+    params = params_argument(args.params)
     spec = SweepSpec(
         tuple(parse_range(args.forces, "--forces")),
         tuple(parse_range(args.durations, "--durations")),
@@ -263,7 +269,6 @@ def _cmd_validate(args) -> int:
     from pushrecovery.analysis.validate import run_validation, summarize, write_validation
     from pushrecovery.data.trials import default_data_dir, load_trials
     from pushrecovery.io.run_folder import check_writable
-    from pushrecovery.params import default_params, load_params
     from pushrecovery.validation.trajectories import COM_FILE, FORCE_FILE, compare_trajectory
 
     path = Path(args.trials) if args.trials else default_data_dir()
@@ -280,7 +285,7 @@ def _cmd_validate(args) -> int:
         if args.limit < 1:
             raise PushRecoveryError(f"--limit {args.limit}: must be at least 1")
         trials = trials[: args.limit]
-    params = load_params(args.params) if args.params else default_params()
+    params = params_argument(args.params)
     out = Path(args.out)
     check_writable(out)
     import time
@@ -315,7 +320,7 @@ def _cmd_calibrate(args) -> int:
     from pushrecovery.data.trials import default_data_dir, load_trials, stratified_sample, subject_split
     from pushrecovery.errors import check_choice
     from pushrecovery.io.run_folder import check_writable
-    from pushrecovery.params import ModelParams, default_params, load_params, write_params
+    from pushrecovery.params import ModelParams, write_params
 
     check_choice("optimizer", args.optimizer, ("pso", "cma"))
     check_choice("stage", args.stage, ("model", "joint"))
@@ -341,7 +346,7 @@ def _cmd_calibrate(args) -> int:
         raise PushRecoveryError(f"no calibration trial at angles {sorted(angles)}")
     chosen = stratified_sample(pool, args.max_trials, seed=args.seed)
     bounds = check_bounds(names, _parse_bounds(args.bounds, names)) if args.bounds else None
-    base = load_params(args.params) if args.params else default_params()
+    base = params_argument(args.params)
     out = Path(args.out)
     check_writable(out)
     out.mkdir(parents=True, exist_ok=True)

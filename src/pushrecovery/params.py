@@ -13,7 +13,9 @@ in the reference implementation.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -146,9 +148,35 @@ BOUNDS: dict[str, Bound] = {
 assert set(BOUNDS) == set(ModelParams.names())
 
 
+#: The shipped, calibrated parameter set (its header names the command, data split and
+#: seed that produced it). :class:`ModelParams`' own field values are the uncalibrated
+#: starting values the calibration began from.
+CALIBRATED_FILE = Path(__file__).with_name("calibrated.toml")
+
+
+@functools.cache
+def _calibrated() -> ModelParams:
+    return load_params(CALIBRATED_FILE, base=ModelParams()) if CALIBRATED_FILE.is_file() else ModelParams()
+
+
 def default_params() -> ModelParams:
-    """The package's default parameter set."""
+    """The package's default parameter set: the calibrated one (:data:`CALIBRATED_FILE`)."""
+    return _calibrated()
+
+
+def uncalibrated_params() -> ModelParams:
+    """The starting values of the calibration (:class:`ModelParams`' field defaults)."""
     return ModelParams()
+
+
+def params_argument(value: str | None) -> ModelParams:
+    """The parameter set a ``--params`` option names: none -> :func:`default_params`,
+    ``uncalibrated`` -> :func:`uncalibrated_params`, else a TOML file (:func:`load_params`)."""
+    if value is None:
+        return default_params()
+    if value == "uncalibrated":
+        return uncalibrated_params()
+    return load_params(value)
 
 
 def load_params(path, base: ModelParams | None = None) -> ModelParams:
@@ -172,6 +200,4 @@ def write_params(params: ModelParams, path, header: str = "") -> None:
     for n in ModelParams.names():
         b = BOUNDS[n]
         lines.append(f"{n} = {getattr(params, n)!r}  # [{b.unit}] {b.doc}")
-    from pathlib import Path
-
     Path(path).write_text("\n".join(lines) + "\n")
