@@ -79,9 +79,7 @@ def runs(trials, tmp_path_factory):
         full = calibrate(trials, NAMES, BASE, iters=ITERS, evaluator=ev, checkpoint=folder / "full.json", **kw)
         first = calibrate(trials, NAMES, BASE, iters=1, evaluator=ev, checkpoint=folder / "part.json", **kw)
         ckpt_1 = json.loads((folder / "part.json").read_text())
-        resumed = calibrate(
-            trials, NAMES, BASE, iters=ITERS, evaluator=ev, checkpoint=folder / "part.json", **kw
-        )
+        resumed = calibrate(trials, NAMES, BASE, iters=ITERS, evaluator=ev, checkpoint=folder / "part.json", **kw)
     after = np.random.get_state()
     return {
         "folder": folder,
@@ -168,7 +166,9 @@ def test_dask_gives_the_local_costs(trials):
         with DaskEvaluator(cluster.scheduler_address) as dev:
             remote = particle_costs(X, NAMES, BASE, trials, dev, sim=SIM)
         with Client(cluster) as client:
-            single = trial_cost(dataclasses.replace(BASE, a_PUSH=1.1, a_VEL=40.0), trials, sim=SIM, evaluator=DaskEvaluator(client))
+            single = trial_cost(
+                dataclasses.replace(BASE, a_PUSH=1.1, a_VEL=40.0), trials, sim=SIM, evaluator=DaskEvaluator(client)
+            )
     assert np.all(np.isfinite(local)) and local[0] != local[1]
     np.testing.assert_array_equal(remote, local)
     assert single == local[0]
@@ -177,9 +177,7 @@ def test_dask_gives_the_local_costs(trials):
 def test_cma_one_iteration(trials, tmp_path):
     ckpt = tmp_path / "cma.pkl"
     with LocalEvaluator(2) as ev:
-        r = calibrate(
-            trials[1:], NAMES, BASE, 4, 1, SEED, ev, checkpoint=ckpt, optimizer="cma", bounds=BOUNDS, sim=SIM
-        )
+        r = calibrate(trials[1:], NAMES, BASE, 4, 1, SEED, ev, checkpoint=ckpt, optimizer="cma", bounds=BOUNDS, sim=SIM)
     assert r.optimizer == "cma" and len(r.history) == 1 and math.isfinite(r.cost)
     assert all(lo <= v <= hi for v, lo, hi in zip(r.vector, *BOUNDS, strict=True))
     state = pickle.loads(ckpt.read_bytes())

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -9,6 +11,7 @@ from conftest import run
 from pushrecovery import BodyConfig, PhysicsConfig, PushConfig, Scenario, SimConfig, simulate
 from pushrecovery.body.character import make_character
 from pushrecovery.errors import PushRecoveryError
+from pushrecovery.params import default_params
 from pushrecovery.push.profile import Profile, read_force_series, standard_profile
 from pushrecovery.push.push import direction_vector, resolve_push
 
@@ -92,7 +95,8 @@ def test_push_moves_com_the_documented_way(character, angle, axis, sign):
     ],
 )
 def test_applied_impulse_equals_requested(character, push):
-    res = simulate(Scenario(push=PushConfig(**push), sim=SimConfig(duration=2.0)), character=character)
+    physical = dataclasses.replace(default_params(), a_PUSH=1.0)  # no push gain
+    res = simulate(Scenario(push=PushConfig(**push), sim=SimConfig(duration=2.0), params=physical), character=character)
     s = res.summary
     want = push.get("impulse") or push["force"] * push["duration"] * standard_profile(push["profile"]).area
     assert s["push_impulse_requested_Ns"] == pytest.approx(want, rel=1e-12)

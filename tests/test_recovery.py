@@ -1,9 +1,5 @@
-"""Behaviour of the balance-recovery controller on pushes from the human trials' range.
-
-Only behaviours that hold robustly are asserted here. Full recovery (stepping and coming
-to rest) of the high-intensity pushes is not yet robust in every direction: it is
-measured and reported by the sweep (see the issue notes), not asserted.
-"""
+"""Behaviour of the balance-recovery controller on pushes from the human trials' range,
+with the package's default (calibrated) parameters."""
 
 from __future__ import annotations
 
@@ -48,7 +44,7 @@ def test_high_pushes_trigger_a_step(character, angle):
     ttb = r.recording.extras["ttbos_s"]
     onset = r.summary["first_step_onset_s"]
     k = int(np.searchsorted(r.recording.time, r.push.start + onset))
-    assert np.min(ttb[: k + 1]) < 0.5  # the step came after TtBoS crossed the threshold
+    assert np.min(ttb[: k + 1]) < default_params().T  # the step came after TtBoS crossed the threshold
     assert r.summary["outcome"] != "diverged"
 
 
@@ -104,7 +100,7 @@ class _LegContactWatch:
         return self.inner.control(d, t)
 
 
-@pytest.mark.parametrize("angle", [0.0, 45.0, 180.0])
+@pytest.mark.parametrize("angle", [0.0, 45.0, 135.0, 180.0])
 def test_legs_never_interpenetrate_on_side_pushes(angle):
     ch = make_character(BodyConfig())
     scen = Scenario(push=PushConfig(angle=angle, **HIGH), sim=SimConfig(duration=4.0))
@@ -133,14 +129,33 @@ def test_stickiness_is_the_foot_friction():
     assert stickiness_friction(1.0, 0.8) == pytest.approx(0.05)
 
 
+#: 5th-95th percentile of the final CoM displacement of the people who stepped after a
+#: high-intensity push from behind (56 trials of ../shared/data/push-trials) [m]
+HUMAN_PH90_DISPLACEMENT = (0.309, 1.172)
+
+
 @pytest.mark.parametrize("force", [90.0, 100.0, 120.0])
 def test_high_pushes_from_behind_are_recovered(character, force):
-    """From behind the recovery is robust over the high-intensity range: it steps and
-    comes to rest (not so yet for lateral and oblique pushes: see the issue notes)."""
+    """Over the high-intensity range from behind the character steps, comes to rest,
+    and ends as far from where it stood as people do. (How many steps people take is not
+    in the data; the calibrated defaults take 4 short ones.)"""
     r = _run(90.0, dict(force=force, duration=0.75), character)
     assert r.summary["outcome"] == "stepped"
-    assert 1 <= r.summary["n_steps"] <= 3
+    assert r.summary["n_steps"] >= 1
     assert r.summary["time_to_rest_s"] is not None
+    lo, hi = HUMAN_PH90_DISPLACEMENT
+    assert lo <= r.summary["final_com_displacement_m"] <= hi
+
+
+@pytest.mark.parametrize("angle", [0.0, 45.0, 135.0, 180.0])
+def test_high_lateral_and_oblique_pushes_do_not_fall(character, angle):
+    """The high-intensity median push from the side and at 45 / 135 deg is stepped
+    through without a fall. (Not asserted because it does not hold: coming to rest. With
+    the calibrated defaults the character keeps side-stepping at 2-3 steps/s; see the
+    issue notes.)"""
+    r = _run(angle, HIGH, character)
+    assert r.summary["outcome"] == "stepped"
+    assert r.summary["n_steps"] >= 1
 
 
 @pytest.mark.parametrize("height,mass", [(1.55, 50.0), (1.55, 100.0), (1.95, 50.0), (1.95, 100.0)])

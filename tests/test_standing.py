@@ -86,9 +86,12 @@ def test_feed_forward_never_reaches_the_root(character):
 def test_stop_after_rest_ends_a_quiet_run_early(character):
     from pushrecovery import PushConfig, Scenario, simulate
 
+    # 10 s: the calibrated (soft) ankle takes about 5 s to bring the body back to rest
     push = PushConfig(force=58.0, duration=0.58, angle=90.0)
-    full = simulate(Scenario(push=push, sim=SimConfig(duration=5.0)), character=character).summary
-    short = simulate(Scenario(push=push, sim=SimConfig(duration=5.0, stop_after_rest=1.0)), character=character).summary
+    full = simulate(Scenario(push=push, sim=SimConfig(duration=10.0)), character=character).summary
+    short = simulate(
+        Scenario(push=push, sim=SimConfig(duration=10.0, stop_after_rest=1.0)), character=character
+    ).summary
     assert short["simulated_time_s"] < full["simulated_time_s"] - 1.0
     for key in ("outcome", "n_steps", "time_to_rest_s", "peak_com_speed_m_s"):
         assert short[key] == full[key], key

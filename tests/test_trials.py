@@ -361,5 +361,6 @@ def test_trial_scenario_simulates():
     assert (scen.body.height, scen.body.mass) == (trial.height, trial.mass)
     res = simulate(scen)
     assert res.recording.time[-1] > trial.duration + PUSH_START  # the whole push was applied
-    assert res.summary["push_impulse_applied_Ns"] == pytest.approx(trial.impulse, rel=0.01)
-    assert res.push.peak == pytest.approx(trial.peak_force, rel=1e-12)
+    # the simulated push is the trial's times the push gain a_PUSH
+    assert res.summary["push_impulse_applied_Ns"] == pytest.approx(scen.params.a_PUSH * trial.impulse, rel=0.01)
+    assert res.push.peak == pytest.approx(scen.params.a_PUSH * trial.peak_force, rel=1e-12)

@@ -54,7 +54,7 @@ def test_rows_and_summary(results, tmp_path):
     assert s["final_displacement"]["mae_m"] == pytest.approx(abs(rows[1]["simulated_displacement_m"] - 0.5))
     assert set(s["by_angle"]) == {"90"}
     assert all(0.0 <= v <= 1.0 for v in s["torque_within_limits"].values())
-    assert s["a_push"] == 1.0
+    assert s["a_push"] == default_params().a_PUSH
     write_validation(tmp_path, results, s, [(7, "example rejected row")])
     for f in (
         "trials.csv",

@@ -164,8 +164,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     c.add_argument(
         "--names",
-        help="parameters to fit, comma-separated (default: a_VEL,a_CoM,S,H_s,a_PUSH,T_f "
-        "for the model stage, the stance and swing leg gains for the joint stage)",
+        help="parameters to fit, comma-separated (default for the model stage: the stepping regressions "
+        "T,a1,a2,b2,T_f, H_s, S, a_VEL, a_CoM, a_PUSH, the stance ankle's kp/kd, the capture margins and "
+        "crossover_speed; for the joint stage: the stance and swing leg gains)",
     )
     c.add_argument("--params", help="base parameter set: " + PARAMS_HELP)
     c.add_argument("--angles", default="0,45,90,135,180", help="push directions to calibrate on [deg]")
@@ -325,7 +326,8 @@ def _cmd_calibrate(args) -> int:
     check_choice("optimizer", args.optimizer, ("pso", "cma"))
     check_choice("stage", args.stage, ("model", "joint"))
     default_names = {
-        "model": "a_VEL,a_CoM,S,H_s,a_PUSH,T_f",
+        "model": "T,a1,a2,b2,T_f,H_s,S,a_VEL,a_CoM,a_PUSH,kp_ankle,kd_ankle,capture_margin,capture_margin_side,"
+        "crossover_speed",
         "joint": "kp_hip,kd_hip,kp_knee,kd_knee,kp_ankle,kd_ankle,kp_swing_hip,kp_swing_knee,kp_swing_ankle",
     }
     names = tuple(n.strip() for n in (args.names or default_names[args.stage]).split(",") if n.strip())

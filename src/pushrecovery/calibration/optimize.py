@@ -477,7 +477,10 @@ def write_history_plot(result: CalibrationResult, png: str | Path) -> Path:
     ax.plot(it, result.history, marker="o", ms=3)
     ax.set_xlabel("iteration")
     ax.set_ylabel("best cost")
-    ax.set_title(f"calibration ({result.optimizer}): {', '.join(result.names)}")
+    import textwrap
+
+    names = textwrap.fill(", ".join(result.names), 70)
+    ax.set_title(f"calibration ({result.optimizer}, {len(result.names)} parameters):\n{names}", fontsize=8)
     ax.grid(True, alpha=0.3)
     fig.tight_layout()
     png = Path(png)

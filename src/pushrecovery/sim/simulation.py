@@ -36,6 +36,8 @@ from pushrecovery.sim.recording import Recording
 #: smallest time to the support's boundary [s] of a rest that counts for
 #: ``SimConfig.stop_after_rest`` (a controller that reports ``ttbos_s``).
 REST_TTBOS = 2.0
+#: largest CoM drift [m] over a rest that counts for ``SimConfig.stop_after_rest``.
+REST_DRIFT = 0.01
 
 
 @dataclass
@@ -110,7 +112,7 @@ class Simulation:
         rest_needed = cfg.stop_after_rest  # early stop once at rest after the push
         quiet_from = push.end if push is not None else cfg.settle
         rest2 = cfg.rest_speed**2
-        rest_since = None
+        rest_since = rest_at = None
         ttbos = None  # the controller's recorded TtBoS, once it reports one
         i_vel = sensors.com_vel.start
         if ground:
@@ -171,9 +173,14 @@ class Simulation:
                 # at rest: slow, and not creeping toward the edge of the support (a slow
                 # creep can end in a late step: the controller's TtBoS, where it gives one,
                 # must be at least REST_TTBOS)
+                # and settled: the CoM within REST_DRIFT of where the rest began (a body
+                # still creeping back over its feet would end elsewhere)
                 v = rec.sensordata[k, i_vel : i_vel + 2]
                 slow = v[0] * v[0] + v[1] * v[1] < rest2 and (ttbos is None or ttbos[k] >= REST_TTBOS)
-                rest_since = (rest_since if rest_since is not None else t) if slow else None
+                if not slow:
+                    rest_since = None
+                elif rest_since is None or math.hypot(*(d.subtree_com[0, :2] - rest_at)) > REST_DRIFT:
+                    rest_since, rest_at = t, d.subtree_com[0, :2].copy()
                 if rest_since is not None and t - rest_since >= rest_needed - 1e-12:
                     break
             elif rest_needed is not None:

@@ -10,7 +10,8 @@ and impulse and the CoM's final travel (for the shared data: BAB0597A PH90_2, a 
 The simulation pushes that subject's body with the *measured* force series (not a fitted
 shape), from behind (90 deg). A single person gives a single curve; the simulation gives
 a distribution, from ``n`` runs whose push varies the way a hand-held pole push does
-between repetitions: direction ±5 deg, height of the point of application ±3 cm,
+between repetitions: direction ±5 deg, height of the point of application ±3 cm (kept
+on the thorax),
 force scale ±5 % (standard deviations; normal draws from a seeded generator). Those
 spreads are our assumptions, stated, not measured.
 
@@ -121,7 +122,7 @@ def simulated_trajectories(
     from pushrecovery.body.model import BodyConfig, default_push_height
     from pushrecovery.data.scenario import PUSH_START
     from pushrecovery.params import default_params
-    from pushrecovery.push.push import PushConfig, direction_vector
+    from pushrecovery.push.push import PushConfig, body_vertical_extent, direction_vector
     from pushrecovery.sim.config import SimConfig
 
     if not isinstance(n, int) or n < 1:
@@ -146,13 +147,15 @@ def simulated_trajectories(
     onset = PUSH_START
     duration = max(5.0, onset + window + 0.1)
     u = direction_vector(trial.angle)[:2]
+    # the pole's point stays on the thorax (1 cm inside its top and bottom)
+    lo, hi = body_vertical_extent(ch, ch.body_id(base_push.body), ch.new_data())
     curves, outcomes = [], []
     for _ in range(n):
         da, dh, ds = rng.normal(size=3)
         push = replace(
             base_push,
             angle=trial.angle + sd["angle_deg"] * da,
-            point_height=default_push_height(trial.height) + sd["height_m"] * dh,
+            point_height=float(np.clip(default_push_height(trial.height) + sd["height_m"] * dh, lo + 0.01, hi - 0.01)),
             force=measured.peak_force * max(0.5, 1.0 + sd["force_scale"] * ds),
         )
         r = simulate(Scenario(body=body, push=push, sim=SimConfig(duration=duration), params=params), character=ch)
