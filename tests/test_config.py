@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 from pathlib import Path
@@ -200,9 +201,10 @@ def test_impulse_gives_the_requested_impulse(character):
     assert scenario.push.impulse == 12.0 and scenario.push.force is None
     result = simulate(scenario, character=character)
     s = result.summary
-    assert s["push_impulse_requested_Ns"] == pytest.approx(12.0, rel=1e-9)
-    assert s["push_impulse_applied_Ns"] == pytest.approx(12.0, rel=1e-9)
-    assert s["push_peak_force_N"] == pytest.approx(12.0 / (0.4 * 0.5), rel=1e-12)
+    gain = scenario.params.a_PUSH  # the model's push gain (calibrated: 1.03) scales every push
+    assert s["push_impulse_requested_Ns"] == pytest.approx(gain * 12.0, rel=1e-9)
+    assert s["push_impulse_applied_Ns"] == pytest.approx(gain * 12.0, rel=1e-9)
+    assert s["push_peak_force_N"] == pytest.approx(gain * 12.0 / (0.4 * 0.5), rel=1e-12)
 
 
 def test_cli_impulse_replaces_a_file_force(tmp_path):
@@ -213,7 +215,8 @@ def test_cli_impulse_replaces_a_file_force(tmp_path):
     )
     assert rc == 0, err
     s = json.loads((target / "summary.json").read_text())
-    assert s["push_impulse_applied_Ns"] == pytest.approx(6.0, rel=1e-9)
+    gain = s["inputs"]["params"]["a_PUSH"]
+    assert s["push_impulse_applied_Ns"] == pytest.approx(gain * 6.0, rel=1e-9)
 
 
 # --------------------------------------------------------------------------- file == flags
@@ -232,3 +235,14 @@ def test_config_file_gives_the_same_run_as_flags(tmp_path):
     assert a["inputs"] == b["inputs"]
     assert a == b
     assert (by_file / "trajectory.csv").read_bytes() == (by_flags / "trajectory.csv").read_bytes()
+
+
+def test_a_config_without_params_uses_the_package_defaults(tmp_path):
+    from pushrecovery.api import load_scenario
+    from pushrecovery.params import default_params
+
+    f = tmp_path / "s.toml"
+    f.write_text("[params]\nT = 0.6\n")
+    scenario, _ = load_scenario(f)
+    assert scenario.params == dataclasses.replace(default_params(), T=0.6)
+    assert load_scenario(None)[0].params == default_params()

@@ -161,13 +161,17 @@ def test_collision_filter(leg_contact):
         assert _collides(m, g1, g2) == (leg_contact and opposite_legs), (m.geom(g1).name, m.geom(g2).name)
 
 
-def test_friction_is_human_like(character):
-    m = character.model
-    for g in character.foot_geoms:
+def test_friction_is_human_like():
+    # a fresh model: a controller sets the shared fixture's foot friction from its S
+    ch = make_character(BodyConfig())
+    m = ch.model
+    for g in ch.foot_geoms:
         assert 0.6 <= m.geom_friction[g][0] <= 1.0
 
 
-def test_model_xml_round_trips(character):
+def test_model_xml_round_trips():
+    # a fresh model: controllers set the shared fixture's actuator gains and friction
+    character = make_character(BodyConfig())
     xml = model_xml(character.body)
     m2 = mujoco.MjModel.from_xml_string(xml)
     assert m2.nq == character.model.nq and m2.nu == character.model.nu

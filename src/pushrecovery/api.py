@@ -82,6 +82,9 @@ def load_scenario(path: str | Path | None = None, overrides: dict[str, dict[str,
         if not isinstance(table, dict):
             raise PushRecoveryError(f"[{name}]{where_file} must be a table, got {table!r}")
         merged[name] = dict(table)
+    # parameters not given keep the package's defaults (the calibrated set), not the
+    # dataclass's starting values
+    merged["params"] = {**asdict(default_params()), **merged["params"]}
     for name, table in (overrides or {}).items():
         given = {k: v for k, v in table.items() if v is not None}
         if name == "push":
