@@ -274,6 +274,7 @@ def _cmd_validate(args) -> int:
 
     path = Path(args.trials) if args.trials else default_data_dir()
     trials, rejected = load_trials(path, strict=False)
+    every = trials  # the trajectory figure's trial is found in the whole table
     for row, why in rejected:
         print(f"pushrecovery: row {row} of {path} not simulated: {why}", file=sys.stderr)
     if args.subjects:
@@ -299,7 +300,6 @@ def _cmd_validate(args) -> int:
     if args.trajectory_runs < 0:
         raise PushRecoveryError(f"--trajectory-runs {args.trajectory_runs}: must be 0 (off) or more")
     if args.trajectory_runs and all((folder / f).is_file() for f in (COM_FILE, FORCE_FILE)):
-        every = load_trials(path, strict=False)[0]  # the series' trial is found in the whole table
         trajectory = compare_trajectory(folder, every, params, n=args.trajectory_runs)
         summary["com_trajectory"] = trajectory[0]
     write_validation(out, results, summary, rejected, trajectory)

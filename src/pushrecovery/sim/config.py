@@ -21,11 +21,13 @@ class SimConfig:
         after_fall: time simulated after a fall before the run stops [s].
         stop_after_rest: stop the run once, after the push, the body has stood at rest
             for this long [s]: horizontal CoM speed below ``rest_speed``, no step under
-            way, and a time to the support's boundary of at least 2 s where the
-            controller reports one; ``None`` (default) runs the whole duration.
-            Validation and calibration use 1 s. Without the TtBoS condition an early stop
-            hid one late fall among the 818 trials (a body creeping toward the edge of
-            its support at under 5 cm/s, which then stepped and fell).
+            way, a time to the support's boundary of at least 2 s where the controller
+            reports one, and the CoM within 1 cm of where the rest began;
+            ``None`` (default) runs the whole duration. Validation and calibration use
+            1 s. Without the TtBoS condition an early stop hid one late fall among the
+            818 trials (a body creeping toward the edge of its support at under 5 cm/s,
+            which then stepped and fell); without the drift condition a body still
+            creeping back over its feet ended up to 4 cm from where a full run ends.
     """
 
     duration: float = 5.0

@@ -169,20 +169,24 @@ def spm_ttest2(group_a, group_b, alpha: float = 0.05, equal_var: bool = False) -
         raise PushRecoveryError("curves must be finite (resample them onto a common grid first)")
     check_range("alpha", alpha, 0.0, 1.0, lo_open=True)
     ti = spm1d.stats.ttest2(a, b, equal_var=bool(equal_var)).inference(alpha, two_tailed=True)
-    clusters = [(float(c.endpoints[0]), float(c.endpoints[1]), float(c.P)) for c in ti.clusters]
+    return {**spm_result(ti, alpha), "equal_var": bool(equal_var)}
+
+
+def spm_result(ti, alpha: float) -> dict:
+    """The keys of :func:`spm_ttest2` (but ``equal_var``) from an spm1d SPM{t} inference."""
     return {
         "t": np.asarray(ti.z, dtype=float),
         "threshold": float(ti.zstar),
-        "clusters": clusters,
+        "clusters": [(float(c.endpoints[0]), float(c.endpoints[1]), float(c.P)) for c in ti.clusters],
         "cluster_signs": [int(c.csign) for c in ti.clusters],
         "h0_rejected": bool(ti.h0reject),
         "alpha": float(alpha),
-        "equal_var": bool(equal_var),
         "df": tuple(float(v) for v in np.atleast_1d(ti.df)),
     }
 
 
-def _figure(figsize=(6.0, 4.5)):
+def new_figure(figsize=(6.0, 4.5)):
+    """(Figure, Axes) with constrained layout, outside pyplot's global state."""
     from matplotlib.figure import Figure  # Figure.savefig renders with Agg, no pyplot state
 
     fig = Figure(figsize=figsize, constrained_layout=True)
@@ -199,7 +203,7 @@ def plot_confusion(cm: dict, png) -> Path:
     ``cm``: the dict of :func:`confusion`. Returns the PNG path.
     """
     grid = np.array([[cm["tp"], cm["fn"]], [cm["fp"], cm["tn"]]])  # (measured, simulated)
-    fig, ax = _figure((4.8, 4.2))
+    fig, ax = new_figure((4.8, 4.2))
     ax.imshow(grid, cmap="Blues", vmin=0, vmax=max(1, int(grid.max())))
     labels = [["TP", "FN"], ["FP", "TN"]]
     for i in range(2):
@@ -229,7 +233,7 @@ def plot_scatter(
     """Simulated against measured values with the identity line and MAE/RMSE/r; PNG path."""
     x, y = _paired(measured, simulated)
     e = displacement_errors(x, y)
-    fig, ax = _figure((4.8, 4.8))
+    fig, ax = new_figure((4.8, 4.8))
     ax.scatter(x, y, s=14, c="tab:red", alpha=0.8)
     both = np.concatenate([x, y])
     lo, hi = (float(both.min()), float(both.max())) if both.size else (0.0, 1.0)
@@ -278,7 +282,7 @@ def plot_mean_sd(
     nodes = a.shape[1]
     x = np.linspace(0.0, 100.0, nodes)  # [% of normalised time]
     to_pct = 100.0 / (nodes - 1) if nodes > 1 else 0.0
-    fig, ax = _figure((7.0, 4.2))
+    fig, ax = new_figure((7.0, 4.2))
     for g, colour, label in ((a, "tab:blue", labels[0]), (b, "tab:red", labels[1])):
         mean = g.mean(axis=0)
         sd = g.std(axis=0, ddof=1) if g.shape[0] > 1 else np.zeros(nodes)

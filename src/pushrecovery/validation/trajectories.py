@@ -34,6 +34,7 @@ import numpy as np
 
 from pushrecovery.data.trials import CAPTURE_RATE, Trial, load_series
 from pushrecovery.errors import PushRecoveryError, check_range
+from pushrecovery.validation.metrics import new_figure, spm_result
 
 COM_FILE, FORCE_FILE = "trial_com.csv", "trial_force.csv"
 ONSET_FRACTION = 0.05  #: the push starts where the force first exceeds this fraction of its peak
@@ -50,7 +51,7 @@ class MeasuredTrajectory:
         onset: onset time in the series [s].
         peak_force, impulse: of the force series [N], [N·s].
         final_displacement: horizontal CoM travel, last sample minus onset [m].
-        force_file: the force series' path.
+        force: (M,) the whole measured force series [N] at 200 Hz.
     """
 
     time: np.ndarray
@@ -59,7 +60,7 @@ class MeasuredTrajectory:
     peak_force: float
     impulse: float
     final_displacement: float
-    force_file: Path
+    force: np.ndarray
 
 
 def measured_trajectory(data_dir: str | Path) -> MeasuredTrajectory:
@@ -82,7 +83,7 @@ def measured_trajectory(data_dir: str | Path) -> MeasuredTrajectory:
         peak_force=peak,
         impulse=impulse,
         final_displacement=float(np.hypot(*xy[:, -1])),
-        force_file=root / FORCE_FILE,
+        force=force,
     )
 
 
@@ -136,35 +137,36 @@ def simulated_trajectories(
     grid = np.arange(0.0, window + 1e-9, 1.0 / CAPTURE_RATE)
     # the pulse itself: from the onset to the last sample above 5 % of the peak, its
     # noise below zero clipped (a pole only pushes), written to a scratch file
-    force = load_series(measured.force_file)[0]
+    force = measured.force
     k0 = int(round(measured.onset * CAPTURE_RATE))
     k1 = len(force) - int(np.argmax(force[::-1] > ONSET_FRACTION * measured.peak_force))
     pulse = np.clip(force[k0:k1], 0.0, None)
-    scratch = tempfile.TemporaryDirectory(prefix="pushrecovery-")
-    pulse_file = Path(scratch.name) / "pulse.csv"
-    pulse_file.write_text("\n".join(f"{v:.6g}" for v in pulse) + "\n")
-    base_push = PushConfig(angle=trial.angle, start=PUSH_START, profile="file", file=str(pulse_file), duration=None)
     onset = PUSH_START
     duration = max(5.0, onset + window + 0.1)
     u = direction_vector(trial.angle)[:2]
-    # the pole's point stays on the thorax (1 cm inside its top and bottom)
-    lo, hi = body_vertical_extent(ch, ch.body_id(base_push.body), ch.new_data())
     curves, outcomes = [], []
-    for _ in range(n):
-        da, dh, ds = rng.normal(size=3)
-        push = replace(
-            base_push,
-            angle=trial.angle + sd["angle_deg"] * da,
-            point_height=float(np.clip(default_push_height(trial.height) + sd["height_m"] * dh, lo + 0.01, hi - 0.01)),
-            force=measured.peak_force * max(0.5, 1.0 + sd["force_scale"] * ds),
-        )
-        r = simulate(Scenario(body=body, push=push, sim=SimConfig(duration=duration), params=params), character=ch)
-        rec = r.recording
-        along = rec.com[:, :2] @ u  # along the nominal push direction [m]
-        along = along - np.interp(onset, rec.time, along)
-        curves.append(np.interp(onset + grid, rec.time, along))
-        outcomes.append(r.summary["outcome"])
-    scratch.cleanup()
+    with tempfile.TemporaryDirectory(prefix="pushrecovery-") as scratch:
+        pulse_file = Path(scratch) / "pulse.csv"
+        pulse_file.write_text("\n".join(f"{v:.6g}" for v in pulse) + "\n")
+        base_push = PushConfig(angle=trial.angle, start=PUSH_START, profile="file", file=str(pulse_file), duration=None)
+        # the pole's point stays on the thorax (1 cm inside its top and bottom)
+        lo, hi = body_vertical_extent(ch, ch.body_id(base_push.body), ch.new_data())
+        for _ in range(n):
+            da, dh, ds = rng.normal(size=3)
+            height = default_push_height(trial.height) + sd["height_m"] * dh
+            push = replace(
+                base_push,
+                angle=trial.angle + sd["angle_deg"] * da,
+                point_height=float(np.clip(height, lo + 0.01, hi - 0.01)),
+                force=measured.peak_force * max(0.5, 1.0 + sd["force_scale"] * ds),
+            )
+            scen = Scenario(body=body, push=push, sim=SimConfig(duration=duration), params=params)
+            r = simulate(scen, character=ch)
+            rec = r.recording
+            along = rec.com[:, :2] @ u  # along the nominal push direction [m]
+            along = along - np.interp(onset, rec.time, along)
+            curves.append(np.interp(onset + grid, rec.time, along))
+            outcomes.append(r.summary["outcome"])
     return grid, np.array(curves), outcomes
 
 
@@ -187,28 +189,14 @@ def spm_one_sample(curves: np.ndarray, datum: np.ndarray, alpha: float = 0.05) -
     if not (np.isfinite(Y).all() and np.isfinite(y0).all()):
         raise PushRecoveryError("curves and datum must be finite")
     check_range("alpha", alpha, 0.0, 1.0, lo_open=True)
-    ti = spm1d.stats.ttest(Y, y0).inference(alpha, two_tailed=True)
-    return {
-        "t": np.asarray(ti.z, dtype=float),
-        "threshold": float(ti.zstar),
-        "clusters": [(float(c.endpoints[0]), float(c.endpoints[1]), float(c.P)) for c in ti.clusters],
-        "cluster_signs": [int(c.csign) for c in ti.clusters],
-        "h0_rejected": bool(ti.h0reject),
-        "alpha": float(alpha),
-        "df": tuple(float(v) for v in np.atleast_1d(ti.df)),
-    }
+    return spm_result(spm1d.stats.ttest(Y, y0).inference(alpha, two_tailed=True), alpha)
 
 
 def plot_trajectories(time, curves, measured_curve, png, spm: dict | None = None, title: str = "") -> Path:
     """Simulated mean ± s.d. band (red) with the measured curve (blue), SPM clusters
     shaded (paper Figs. 11-12 on one trial)."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
     curves = np.atleast_2d(curves)
-    fig = Figure(figsize=(7.0, 4.2))
-    FigureCanvasAgg(fig)
-    ax = fig.add_subplot(1, 1, 1)
+    fig, ax = new_figure((7.0, 4.2))
     mean = curves.mean(axis=0)
     sd = curves.std(axis=0, ddof=1) if curves.shape[0] > 1 else np.zeros_like(mean)
     ax.fill_between(time, mean - sd, mean + sd, color="tab:red", alpha=0.25, lw=0)
@@ -226,7 +214,6 @@ def plot_trajectories(time, curves, measured_curve, png, spm: dict | None = None
     ax.set_title(heading, fontsize=9)
     ax.legend(loc="best", fontsize=8)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
     png = Path(png)
     fig.savefig(png, dpi=110)
     return png
