@@ -164,3 +164,12 @@ def test_make_character_is_reusable_across_pushes():
     a = simulate(Scenario(push=PushConfig(force=30, duration=0.3), sim=SimConfig(duration=1.5)), character=ch)
     b = simulate(Scenario(push=PushConfig(force=30, duration=0.3), sim=SimConfig(duration=1.5)), character=ch)
     assert np.array_equal(a.recording.qpos, b.recording.qpos)
+
+
+@pytest.mark.parametrize("kind", ["rectangle", "triangle", "half-sine", "power-sine"])
+def test_tick_forces_equal_the_interval_means(character, kind):
+    """The simulation loop's precomputed per-tick forces are the per-interval means."""
+    push = resolve_push(PushConfig(force=90, duration=0.43, start=0.61, profile=kind, exponent=2.5), character)
+    t0 = np.arange(300) * 0.005
+    expected = [push.mean_force(t, t + 0.005) for t in t0]
+    np.testing.assert_allclose(push.mean_forces(t0, 0.005), expected, rtol=1e-12, atol=1e-12)

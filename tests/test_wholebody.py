@@ -6,7 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from pushrecovery.control.wholebody import FootRootedChain, cross_rows
+from pushrecovery.control.wholebody import FootRootedChain, com_jacobian
 
 
 def _com_in_foot_frame(m, q, foot):
@@ -56,7 +56,14 @@ def test_torques_are_the_transposed_jacobian(character):
     assert abs(chain.torques(d, np.array([0.0, 0.0, 686.0]))[0][0]) < 686.0 * 0.01
 
 
-def test_cross_rows_equals_numpy_cross():
-    rng = np.random.default_rng(3)
-    a, b = rng.normal(size=(5, 3)), rng.normal(size=(5, 3))
-    np.testing.assert_allclose(cross_rows(a, b), np.cross(a, b))
+def test_shared_com_jacobian_gives_the_same_columns(character):
+    """Double support passes one pelvis-rooted CoM Jacobian to both feet's chains."""
+    m = character.model
+    d = character.new_data()
+    idx = {int(a): i for i, a in enumerate(character.dadr)}
+    jcom = com_jacobian(m, d)
+    for side in ("r", "l"):
+        chain = FootRootedChain(m, side, idx)
+        own, shared = chain.jacobian(d), chain.jacobian(d, jcom=jcom)
+        np.testing.assert_array_equal(own[0], shared[0])
+        np.testing.assert_array_equal(own[1], shared[1])

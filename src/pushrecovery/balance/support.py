@@ -22,10 +22,21 @@ import numpy as np
 
 
 def convex_hull(points: np.ndarray) -> np.ndarray:
-    """(k, 2) counter-clockwise hull of (n, 2) points (Andrew's monotone chain)."""
-    pts = sorted(set(map(tuple, np.asarray(points, float).reshape(-1, 2).tolist())))
+    """(k, 2) counter-clockwise hull of (n, 2) points (Andrew's monotone chain).
+
+    ``points``: an (n, 2) array, or a list of (x, y) float pairs.
+    """
+    return hull_and_edges(points)[0]
+
+
+def hull_and_edges(points) -> tuple[np.ndarray, list[tuple[float, float, float, float]] | None]:
+    """:func:`convex_hull` and its :func:`polygon_edges` (None below 3 vertices) in one pass,
+    on plain floats (the controller's per-tick path)."""
+    if not isinstance(points, list):
+        points = np.asarray(points, float).reshape(-1, 2).tolist()
+    pts = sorted(set(map(tuple, points)))
     if len(pts) <= 2:
-        return np.array(pts, float).reshape(-1, 2)
+        return np.array(pts, float).reshape(-1, 2), None
 
     def chain(seq):
         out: list = []
@@ -39,13 +50,18 @@ def convex_hull(points: np.ndarray) -> np.ndarray:
             out.append(p)
         return out
 
-    lower, upper = chain(pts), chain(reversed(pts))
-    return np.array(lower[:-1] + upper[:-1], float)
+    hull = chain(pts)[:-1] + chain(reversed(pts))[:-1]
+    if len(hull) < 3:  # collinear points
+        return np.array(hull, float).reshape(-1, 2), None
+    return np.array(hull, float), _edges_of(hull)
+
+
+def _edges_of(pts: list) -> list[tuple[float, float, float, float]]:
+    return [(ax, ay, bx - ax, by - ay) for (ax, ay), (bx, by) in zip(pts, pts[1:] + pts[:1], strict=True)]
 
 
 def _edges(polygon) -> list[tuple[float, float, float, float]]:
-    pts = [(float(x), float(y)) for x, y in polygon]
-    return [(ax, ay, bx - ax, by - ay) for (ax, ay), (bx, by) in zip(pts, pts[1:] + pts[:1], strict=True)]
+    return _edges_of([(float(x), float(y)) for x, y in polygon])
 
 
 # The polygons here have at most 8 vertices: plain floats are ~10x faster than numpy.
@@ -124,20 +140,19 @@ def balance_measures(
 
     ``edges``: :func:`polygon_edges` of the polygon, if already computed.
     """
-    c = np.asarray(com, float)[:2]
-    v = np.asarray(vel, float)[:2]
-    x = c + v / omega0
-    speed = float(np.hypot(*v))
+    cx, cy, vx, vy = float(com[0]), float(com[1]), float(vel[0]), float(vel[1])
+    x = np.array([cx + vx / omega0, cy + vy / omega0])
+    speed = math.hypot(vx, vy)
     if len(polygon) < 3:  # no support at all (both feet in the air)
         return BalanceMeasures(-math.inf, -math.inf, -math.inf, x, False)
     e = edges or _edges(polygon)
+    c = (cx, cy)
     is_in = inside(polygon, c, e)
     if speed < 1e-9:
         d = distance_to_boundary(polygon, c, e) * (1.0 if is_in else -1.0)
         return BalanceMeasures(d, math.inf if is_in else -math.inf, d, x, is_in)
-    u = v / speed
     if is_in:
-        dtb = ray_exit(polygon, c, u, e)
+        dtb = ray_exit(polygon, c, (vx / speed, vy / speed), e)
     else:
         dtb = -distance_to_boundary(polygon, c, e)
     mos = dtb - speed / omega0

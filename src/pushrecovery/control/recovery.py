@@ -29,7 +29,7 @@ import math
 import numpy as np
 
 from pushrecovery.balance.readouts import omega0
-from pushrecovery.balance.support import balance_measures, convex_hull, polygon_edges
+from pushrecovery.balance.support import balance_measures, hull_and_edges
 from pushrecovery.body import anthropometry as A
 from pushrecovery.body import names
 from pushrecovery.body.character import Character
@@ -38,7 +38,7 @@ from pushrecovery.body.sensors import SensorMap
 from pushrecovery.control.base import FALLEN, STANDING, Command, Controller
 from pushrecovery.control.gains import gain_scale, joint_kind
 from pushrecovery.control.gravity import GravityCompensation
-from pushrecovery.control.wholebody import FootRootedChain
+from pushrecovery.control.wholebody import FootRootedChain, com_jacobian
 from pushrecovery.ik.leg import LegGeometry, leg_ik
 from pushrecovery.params import ModelParams
 from pushrecovery.stepping.foot_target import StepPlan, heading_frame, plan_step, step_time
@@ -60,6 +60,14 @@ _LEG_DOF_NAMES = (
 def _rz(yaw: float) -> np.ndarray:
     c, s = math.cos(yaw), math.sin(yaw)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _cross(a, b) -> tuple[float, float, float]:
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def _dot(a, b) -> float:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
 def _yaw_of(R: np.ndarray) -> float:
@@ -88,6 +96,9 @@ class RecoveryController(Controller):
         H, M = character.body.height, character.body.mass
         self.H, self.M = H, M
         self.sensors = SensorMap.of(m)
+        self._bos_key_idx = np.array(
+            [sl.start + i for sl in (*self.sensors.sole_pos, *self.sensors.foot_fwd) for i in (0, 1)]
+        )
         dof_index = {int(a): i for i, a in enumerate(character.dadr)}
         self.leg_idx = {
             s: np.array([dof_index[int(m.joint(n.format(s=s)).dofadr[0])] for n in _LEG_DOF_NAMES]) for s in SIDES
@@ -106,6 +117,7 @@ class RecoveryController(Controller):
         sx, sy, sz = m.geom_size[self.foot_geom["r"]]
         self.foot_half = (float(sx), float(sy))
         self.corners_local = np.array([[x, y, -sz] for x in (-sx, sx) for y in (-sy, sy)])  # (4, 3)
+        self._corners = [tuple(float(v) for v in c) for c in self.corners_local]
         self.pelvis = m.body(names.ROOT_BODY).id
         self.omega0 = omega0(character.leg_length)
         self.pelvis_z0 = float(character.qpos_stand[2])
@@ -137,6 +149,7 @@ class RecoveryController(Controller):
             gc = GravityCompensation(m, [m.body(b).id for b in names.leg_bodies(s)], character.dadr)
             self.leg_gc[s] = (gc, np.array([dof_index[int(a)] for a in gc.dofs]))
         self.chain = {s: FootRootedChain(m, s, dof_index) for s in SIDES}
+        self._jcom = np.empty((3, m.nv))
         self.weight = M * 9.81
         self.k_vel = params.a_VEL * M / 70.0
         self.k_com = params.a_CoM * M / 70.0
@@ -166,6 +179,7 @@ class RecoveryController(Controller):
         self._static_targets = False
         self._ds_pel = None  # the double-stance pelvis target, sliding to the feet's midpoint
         self._bos_key = None  # cache of the support polygon
+        self._bos_flags = None
         self._bos = np.zeros((0, 2))
         self._bos_edges = None
         self._ds_idx = np.concatenate([self.leg_idx["r"], self.leg_idx["l"]])
@@ -208,26 +222,24 @@ class RecoveryController(Controller):
 
     def _support(self, d, grounded) -> np.ndarray:
         """Convex hull of the grounded soles' corners (cached while the feet are still)."""
-        key = np.concatenate(
-            [
-                [grounded["r"], grounded["l"]],
-                d.geom_xpos[self.foot_geom["r"]][:2],
-                d.geom_xpos[self.foot_geom["l"]][:2],
-                d.geom_xmat[self.foot_geom["r"]][:2],
-                d.geom_xmat[self.foot_geom["l"]][:2],
-            ]
-        )
-        if self._bos_key is not None and np.abs(key - self._bos_key).max() < 2e-4:
+        key = d.sensordata[self._bos_key_idx]  # soles' centres and forward axes, (x, y) each
+        flags = (grounded["r"], grounded["l"])
+        for k, g in enumerate(flags):
+            if not g:  # a foot in the air does not change the support
+                key[k * 2 : k * 2 + 2] = 0.0
+                key[4 + k * 2 : 6 + k * 2] = 0.0
+        if self._bos_key is not None and flags == self._bos_flags and np.abs(key - self._bos_key).max() < 2e-4:
             return self._bos
+        self._bos_flags = flags
         pts = []
         for s in SIDES:
             if grounded[s]:
                 g = self.foot_geom[s]
-                c = d.geom_xpos[g]
-                Rg = d.geom_xmat[g].reshape(3, 3)
-                pts.append(c[None, :2] + (self.corners_local @ Rg.T)[:, :2])
-        self._bos = convex_hull(np.concatenate(pts)) if pts else np.zeros((0, 2))
-        self._bos_edges = polygon_edges(self._bos) if len(self._bos) >= 3 else None
+                cx, cy, _ = d.geom_xpos[g].tolist()
+                r = d.geom_xmat[g].tolist()  # row-major 3x3: rows 0 and 1 give x and y
+                for lx, ly, lz in self._corners:
+                    pts.append((cx + r[0] * lx + r[1] * ly + r[2] * lz, cy + r[3] * lx + r[4] * ly + r[5] * lz))
+        self._bos, self._bos_edges = hull_and_edges(pts) if pts else (np.zeros((0, 2)), None)
         self._bos_key = key
         return self._bos
 
@@ -313,23 +325,29 @@ class RecoveryController(Controller):
 
         Linear inverted pendulum on the stance foot p: xi(t) = p + (xi_0 - p) e^(omega0 t).
         """
-        xi0 = com[:2] + v_body[:2] / self.omega0
+        w0 = self.omega0
+        vx, vy = float(v_body[0]), float(v_body[1])
+        x0, y0 = float(com[0]) + vx / w0, float(com[1]) + vy / w0  # XCoM now
         # the pivot (CoP) is the point of the stance sole nearest the XCoM: the foot can put
         # its centre of pressure anywhere on the sole
-        fwd, right = heading_frame(self.yaw)
-        rel = xi0 - stance_sole[:2]
+        fx, fy = -math.sin(self.yaw), math.cos(self.yaw)  # heading_frame: forward, right
+        rx, ry = fy, -fx
+        sx, sy = float(stance_sole[0]), float(stance_sole[1])
         hx, hy = self.foot_half
-        p0 = stance_sole[:2] + min(max(float(rel @ right), -hx), hx) * right + min(max(float(rel @ fwd), -hy), hy) * fwd
-        xi = p0 + (xi0 - p0) * math.exp(self.omega0 * max(t_remaining, 0.0))
+        dr = min(max((x0 - sx) * rx + (y0 - sy) * ry, -hx), hx)
+        df = min(max((x0 - sx) * fx + (y0 - sy) * fy, -hy), hy)
+        px, py = sx + dr * rx + df * fx, sy + dr * ry + df * fy
+        grow = math.exp(w0 * max(t_remaining, 0.0))
+        xi = np.array([px + (x0 - px) * grow, py + (y0 - py) * grow])
         # Hof's offset beyond the XCoM, along the motion: forward/backward and sideways
         # parts with their own size (a lateral step must also stop the push that is
         # still acting and the closing leg's swing, which a wider landing does)
-        speed = float(np.hypot(*v_body[:2]))
-        u = v_body[:2] / speed if speed > 1e-9 else np.zeros(2)
+        speed = math.hypot(vx, vy)
+        ux, uy = (vx / speed, vy / speed) if speed > 1e-9 else (0.0, 0.0)
         scale = self.H / 1.75
-        margin = scale * (
-            self.p.capture_margin * float(u @ fwd) * fwd + self.p.capture_margin_side * float(u @ right) * right
-        )
+        mf = scale * self.p.capture_margin * (ux * fx + uy * fy)
+        ms = scale * self.p.capture_margin_side * (ux * rx + uy * ry)
+        margin = np.array([mf * fx + ms * rx, mf * fy + ms * ry])
         return xi, margin, self.p.w_capture
 
     def _detour(self, plan: StepPlan, stance_sole: np.ndarray) -> float:
@@ -422,12 +440,13 @@ class RecoveryController(Controller):
             # double support: the straight legs carry the weight on their knee stops, as
             # in quiet standing; velocity compensation acts through both chains
             f_vel = np.array([-self.k_vel * vel[0], -self.k_vel * vel[1], 0.0])
-            active = self.k_vel * math.hypot(vel[0], vel[1]) > 1.0  # below 1 N: not worth a Jacobian
-            for s in SIDES:
-                if w[s] > 0 and active:
-                    t_leg, t_tr = self.chain[s].torques(d, w[s] * f_vel)
-                    tau[self.chain[s].leg_idx] += t_leg
-                    tau[self.chain[s].trunk_idx] += t_tr
+            if self.k_vel * math.hypot(vel[0], vel[1]) > 1.0:  # below 1 N: not worth a Jacobian
+                jcom = com_jacobian(self.ch.model, d, self._jcom)
+                for s in SIDES:
+                    if w[s] > 0:
+                        t_leg, t_tr = self.chain[s].torques(d, w[s] * f_vel, jac=self.chain[s].jacobian(d, jcom))
+                        tau[self.chain[s].leg_idx] += t_leg
+                        tau[self.chain[s].trunk_idx] += t_tr
         else:
             sw = self.sm.swing
             st = other(sw)
@@ -524,8 +543,7 @@ class RecoveryController(Controller):
         tgt = self.plan.target if (self.plan is not None and self.traj is not None) else (math.nan, math.nan)
         ex["step_target_x_m"], ex["step_target_y_m"] = tgt[0], tgt[1]
         if self.traj is not None and state not in (STANDING, FALLEN):
-            xs = self.traj.position(t)
-            ex["swing_x_m"], ex["swing_y_m"], ex["swing_z_m"] = xs
+            ex["swing_x_m"], ex["swing_y_m"], ex["swing_z_m"] = x_sole.tolist()
         else:
             ex["swing_x_m"] = ex["swing_y_m"] = ex["swing_z_m"] = math.nan
         ex["step_kind"] = (
@@ -553,12 +571,13 @@ class RecoveryController(Controller):
         jsw = self.hip_jnt[sw]
         jst = self.hip_jnt[st]
         torque_sw = d.actuator_force[self.leg_idx[sw][:3]]  # actuators follow DOFS order
-        moment = d.xaxis[jsw].T @ torque_sw  # (3,) swing hip torque on the thigh, world
-        A = d.xaxis[jst].T  # (3, 3) stance hip axes as columns
-        try:
-            return -np.linalg.solve(A, moment)
-        except np.linalg.LinAlgError:  # pragma: no cover - gimbal lock of the hip hinges
+        m = (d.xaxis[jsw].T @ torque_sw).tolist()  # (3,) swing hip torque on the thigh, world
+        a0, a1, a2 = d.xaxis[jst].tolist()  # stance hip axes: solve x0 a0 + x1 a1 + x2 a2 = -m
+        c12, c20, c01 = _cross(a1, a2), _cross(a2, a0), _cross(a0, a1)
+        det = _dot(a0, c12)
+        if abs(det) < 1e-9:  # pragma: no cover - gimbal lock of the hip hinges
             return np.zeros(3)
+        return np.array([-_dot(m, c12) / det, -_dot(m, c20) / det, -_dot(m, c01) / det])
 
     # -- inverse kinematics of the stance leg(s) ---------------------------------------
     def _planted_ankle(self, d, side) -> np.ndarray:
@@ -569,7 +588,7 @@ class RecoveryController(Controller):
         """
         a = d.xpos[self.foot_body[side]].copy()
         p = self.planted_xy.get(side)
-        if p is None or np.hypot(*(a[:2] - p)) > 0.03:
+        if p is None or math.hypot(a[0] - p[0], a[1] - p[1]) > 0.03:
             self.planted_xy[side] = p = a[:2].copy()
         a[:2] = p
         a[2] = -self.sole_local[2]
@@ -578,18 +597,19 @@ class RecoveryController(Controller):
     def _stance_leg(self, side, pel_xy, d, target, reach, z_max=None) -> None:
         """Reverse IK: the stance foot stays planted, the pelvis goes to ``pel_xy``, upright,
         as high as the leg allows (nearly straight) but not above ``z_max``."""
-        Rp = _rz(self.yaw)
+        c, s_ = math.cos(self.yaw), math.sin(self.yaw)
         ankle = self._planted_ankle(d, side)
-        off = Rp @ self.hip_off[side]
-        rel = ankle[:2] - (pel_xy + off[:2])
-        horiz = float(np.hypot(*rel))
-        z = ankle[2] + math.sqrt(max(reach**2 - horiz**2, 0.25 * reach**2))
+        ox, oy = self.hip_off[side][0] * c, self.hip_off[side][0] * s_  # Rz(yaw) (x_off, 0, 0)
+        hx, hy = float(pel_xy[0]) + ox, float(pel_xy[1]) + oy
+        rx, ry = float(ankle[0]) - hx, float(ankle[1]) - hy
+        z = float(ankle[2]) + math.sqrt(max(reach**2 - (rx * rx + ry * ry), 0.25 * reach**2))
         if z_max is not None:
             z = min(z, z_max)
-        hip = np.array([pel_xy[0] + off[0], pel_xy[1] + off[1], z])
+        # ankle - hip in the upright pelvis frame: Rz(yaw)^T (rx, ry, ankle_z - z)
+        rel = (c * rx + s_ * ry, -s_ * rx + c * ry, float(ankle[2]) - z)
         # the grounded foot is held flat at the heading it was planted with (a target that
         # follows the foot's current heading lets it spin slowly under the leg's twist)
-        sol = leg_ik(self.geom, Rp.T @ (ankle - hip), Rp.T @ _rz(self.planted_yaw[side]), side)
+        sol = leg_ik(self.geom, rel, _rz(self.planted_yaw[side] - self.yaw), side)
         target[self.leg_idx[side]] = sol.as_array()
 
     def _double_stance(self, d, target) -> None:

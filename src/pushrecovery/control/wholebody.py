@@ -10,11 +10,14 @@ turns its child subtree by +dtheta. The CoM Jacobian of that foot-rooted chain i
     stance leg:  J_k = -(M_k'/M) a_k x (c_k' - r_k),   M_k' c_k' = M c - M_k c_k
     trunk:       J_k =  (M_k /M) a_k x (c_k  - r_k)
 
-(M_k, c_k: mass and CoM of the child subtree of hinge k, from ``subtree_com``; r_k the
-anchor), and tau_k = J_k . F. Note that (J_com - J_foot)^T F, the pelvis-rooted
-difference, is not the same: it misses the term a_k x (c - p_foot) that comes from the
-foot turning with the joint; a test checks the foot-rooted form against finite
-differences with the foot held fixed.
+(M_k, c_k: mass and CoM of the child subtree of hinge k, r_k its anchor, M c = sum of
+all). Equivalently J_k = J_com,k - a_k x (c - r_k): the pelvis-rooted CoM Jacobian
+(``mj_jacSubtreeCom``) minus the motion of the CoM point carried by the foot (``mj_jac``
+of the point c on the foot body), which is how it is computed here (two MuJoCo calls per
+tick instead of a few dozen small numpy operations). Note that (J_com - J_foot)^T F, the
+pelvis-rooted difference, is not the same: it misses the term a_k x (c - p_foot) that
+comes from the foot turning with the joint; a test checks the foot-rooted form against
+finite differences with the foot held fixed.
 
 The same machinery carries the body weight on the stance leg(s): F = -M g at the CoM on
 the stance-leg hinges only (the trunk's share is the upper-body gravity compensation).
@@ -26,8 +29,6 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from pushrecovery.body import names
-
 _LEG_DOFS = (
     "ankle_{s}_flex",
     "ankle_{s}_inv",
@@ -38,6 +39,13 @@ _LEG_DOFS = (
     "hip_{s}_rot",
 )
 _TRUNK_DOFS = ("waist_flex", "waist_bend", "waist_twist")
+
+
+def com_jacobian(model: mujoco.MjModel, data: mujoco.MjData, out: np.ndarray | None = None) -> np.ndarray:
+    """(3, nv) Jacobian of the whole-body CoM, pelvis-rooted (``mj_jacSubtreeCom`` of the world)."""
+    out = np.empty((3, model.nv)) if out is None else out
+    mujoco.mj_jacSubtreeCom(model, data, out, 0)
+    return out
 
 
 class FootRootedChain:
@@ -52,39 +60,28 @@ class FootRootedChain:
     def __init__(self, model: mujoco.MjModel, side: str, dof_index: dict[int, int]):
         leg = [model.joint(n.format(s=side)).id for n in _LEG_DOFS]
         trunk = [model.joint(n).id for n in _TRUNK_DOFS]
+        self.model = model
         self.leg_jnt = np.array(leg)
         self.trunk_jnt = np.array(trunk)
-        self.leg_child = model.jnt_bodyid[self.leg_jnt]
-        self.trunk_child = model.jnt_bodyid[self.trunk_jnt]
-        self.leg_idx = np.array([dof_index[int(model.jnt_dofadr[j])] for j in leg])
-        self.trunk_idx = np.array([dof_index[int(model.jnt_dofadr[j])] for j in trunk])
-        self.M = float(model.body_subtreemass[model.body(names.ROOT_BODY).id])
-        self.leg_msub = model.body_subtreemass[self.leg_child].copy()
-        self.trunk_msub = model.body_subtreemass[self.trunk_child].copy()
-        self.root = model.body(names.ROOT_BODY).id
+        self.leg_dof = model.jnt_dofadr[self.leg_jnt]
+        self.trunk_dof = model.jnt_dofadr[self.trunk_jnt]
+        self.leg_idx = np.array([dof_index[int(a)] for a in self.leg_dof])
+        self.trunk_idx = np.array([dof_index[int(a)] for a in self.trunk_dof])
+        self.foot = model.body(f"foot_{side}").id
+        self._jcom = np.empty((3, model.nv))
+        self._jfoot = np.empty((3, model.nv))
 
-    def leg_columns(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
-        """Axes (7, 3) and moment vectors (7, 3) of the stance-leg hinges.
+    def jacobian(self, data: mujoco.MjData, jcom: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(3, 7) stance-leg and (3, 3) trunk columns of the foot-rooted CoM Jacobian.
 
-        The CoM Jacobian column is J_k = -(1/M) a_k x w_k with
-        w_k = M c - M_k c_k - (M - M_k) r_k.
+        ``jcom``: :func:`com_jacobian` of this tick, if already computed (the two stance
+        feet of double support share it).
         """
-        c = data.subtree_com[self.root]
-        sub = data.subtree_com[self.leg_child]  # (7, 3)
-        r = data.xanchor[self.leg_jnt]
-        a = data.xaxis[self.leg_jnt]
-        w = self.M * c[None, :] - self.leg_msub[:, None] * sub - (self.M - self.leg_msub)[:, None] * r
-        return a, w
-
-    def jacobian(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
-        """(3, 7) stance-leg and (3, 3) trunk columns of the foot-rooted CoM Jacobian."""
-        a, w = self.leg_columns(data)
-        j_leg = -cross_rows(a, w).T / self.M
-        r = data.xanchor[self.trunk_jnt]
-        at = data.xaxis[self.trunk_jnt]
-        ct = data.subtree_com[self.trunk_child]
-        j_trunk = (self.trunk_msub[:, None] * cross_rows(at, ct - r)).T / self.M
-        return j_leg, j_trunk
+        if jcom is None:
+            jcom = com_jacobian(self.model, data, self._jcom)
+        mujoco.mj_jac(self.model, data, self._jfoot, None, data.subtree_com[0], self.foot)
+        j_leg = jcom[:, self.leg_dof] - self._jfoot[:, self.leg_dof]
+        return j_leg, jcom[:, self.trunk_dof]
 
     def torques(self, data: mujoco.MjData, force: np.ndarray, trunk: bool = True, jac=None):
         """Torques (7,) on the stance leg and (3,) on the waist for a CoM force (3,) [N].
@@ -93,12 +90,3 @@ class FootRootedChain:
         """
         j_leg, j_trunk = jac if jac is not None else self.jacobian(data)
         return force @ j_leg, (force @ j_trunk if trunk else np.zeros(3))
-
-
-def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise cross product of (n, 3) arrays (np.cross costs ~20x more on small arrays)."""
-    out = np.empty_like(b)
-    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
-    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
-    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
-    return out

@@ -87,13 +87,21 @@ def leg_ik(
         side: 'r' or 'l'.
         min_knee: smallest knee flexion to return [rad] (keeps the knee off its stop).
     """
-    a = np.asarray(ankle, float)
-    R = np.eye(3) if foot_rot is None else np.asarray(foot_rot, float)
-    if side == "l":
-        a = _MIRROR @ a
-        R = _MIRROR @ R @ _MIRROR
+    ax, ay, az = (float(v) for v in ankle)
+    if foot_rot is None:
+        R = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+    else:
+        R = np.asarray(foot_rot, float).tolist()
+    if side == "l":  # mirror x -> -x: a -> M a, R -> M R M (M = diag(-1, 1, 1))
+        ax = -ax
+        R = (
+            (R[0][0], -R[0][1], -R[0][2]),
+            (-R[1][0], R[1][1], R[1][2]),
+            (-R[2][0], R[2][1], R[2][2]),
+        )
     L1, L2 = geom.thigh, geom.shank
-    d = float(np.linalg.norm(a))
+    n = math.sqrt(ax * ax + ay * ay + az * az)
+    d = n
     clamped = False
     d_max = L1 + L2
     d_min = abs(L1 - L2) + 0.05 * d_max
@@ -101,26 +109,37 @@ def leg_ik(
         d, clamped = d_max, True
     elif d < d_min:
         d, clamped = d_min, True
-    n = float(np.linalg.norm(a))
-    a = np.array([0.0, 0.0, -d]) if n < 1e-9 else a / n * d  # no direction: straight down
+    if n < 1e-9:  # no direction: straight down
+        ax, ay, az = 0.0, 0.0, -d
+    else:
+        ax, ay, az = ax / n * d, ay / n * d, az / n * d
     cos_k = (d * d - L1 * L1 - L2 * L2) / (2 * L1 * L2)
     knee = math.acos(max(-1.0, min(1.0, cos_k)))
     if knee < min_knee:
         knee = min_knee
-    qy, qz = -L2 * math.sin(knee), -L1 - L2 * math.cos(knee)
+    sk, ck = math.sin(knee), math.cos(knee)
+    qy, qz = -L2 * sk, -L1 - L2 * ck
     # a_x = qz sin(beta) with beta = -abd  (right hip abduction axis is -y)
-    sb = max(-1.0, min(1.0, a[0] / qz))
+    sb = max(-1.0, min(1.0, ax / qz))
     beta = math.asin(sb)
     abd = -beta
+    cb = math.cos(beta)
     # (a_y, a_z) is (qy, qz cos beta) turned by the flexion angle about x
-    zc = qz * math.cos(beta)
-    flex = math.atan2(a[2], a[1]) - math.atan2(zc, qy)
+    flex = math.atan2(az, ay) - math.atan2(qz * cb, qy)
     flex = (flex + math.pi) % (2 * math.pi) - math.pi
-    R_shank = _rx(flex) @ _ry(beta) @ _rx(-knee)
-    A = R_shank.T @ R  # ankle rotation = Rx(df) Ry(inv) Rz(rot)
-    inv = math.asin(max(-1.0, min(1.0, A[0, 2])))
-    df = math.atan2(-A[1, 2], A[2, 2])
-    rot = math.atan2(-A[0, 1], A[0, 0])
+    # R_shank = Rx(flex) Ry(beta) Rx(-knee), by columns; the ankle rotation
+    # A = R_shank^T R = Rx(df) Ry(inv) Rz(rot) needs A[0, 0], A[0, 1], A[0, 2], A[1, 2], A[2, 2]
+    sf, cf = math.sin(flex), math.cos(flex)
+    c0 = (cb, sf * sb, -cf * sb)
+    c1 = (-sk * sb, ck * cf + sk * sf * cb, ck * sf - sk * cf * cb)
+    c2 = (ck * sb, sk * cf - ck * sf * cb, sk * sf + ck * cf * cb)
+
+    def a_(col, j):
+        return col[0] * R[0][j] + col[1] * R[1][j] + col[2] * R[2][j]
+
+    inv = math.asin(max(-1.0, min(1.0, a_(c0, 2))))
+    df = math.atan2(-a_(c1, 2), a_(c2, 2))
+    rot = math.atan2(-a_(c0, 1), a_(c0, 0))
     return LegIK((flex, abd, 0.0), knee, (df, inv, rot), clamped)
 
 

@@ -114,6 +114,13 @@ class Push:
         c = self.profile.cumulative((np.array([t0, t1]) - self.start) / self.duration)
         return float(self.peak * self.duration * (c[1] - c[0]) / (t1 - t0))
 
+    def mean_forces(self, t0: np.ndarray, dt: float) -> np.ndarray:
+        """:meth:`mean_force` over each interval [t0_i, t0_i + dt] at once [N]."""
+        t0 = np.asarray(t0, float)
+        c0 = self.profile.cumulative((t0 - self.start) / self.duration)
+        c1 = self.profile.cumulative((t0 + dt - self.start) / self.duration)
+        return self.peak * self.duration * (c1 - c0) / dt
+
 
 def direction_vector(angle_deg: float) -> np.ndarray:
     """Unit push direction (3,) for the data's angle convention (90 deg = from behind)."""
@@ -189,15 +196,18 @@ def body_vertical_extent(character, body: int, data) -> tuple[float, float]:
     return float(min(zs)), float(max(zs))
 
 
-def apply_push(push: Push, data, t0: float, t1: float) -> np.ndarray:
+def apply_push(push: Push, data, t0: float, t1: float, magnitude: float | None = None) -> np.ndarray:
     """Write the push of interval [t0, t1] into ``data.xfrc_applied``; return force (3,) [N].
 
-    The force is the interval's mean (exact impulse); the torque is (p - c) x F for the
-    application point p and the body CoM c of the current state.
+    The force is the interval's mean (exact impulse; ``magnitude``: that mean, if already
+    computed with :meth:`Push.mean_forces`); the torque is (p - c) x F for the application
+    point p and the body CoM c of the current state.
     """
-    f = push.mean_force(t0, t1) * push.direction
+    f = (push.mean_force(t0, t1) if magnitude is None else magnitude) * push.direction
     b = push.body
-    p = data.xpos[b] + data.xmat[b].reshape(3, 3) @ push.local_point
-    data.xfrc_applied[b, :3] = f
-    data.xfrc_applied[b, 3:] = np.cross(p - data.xipos[b], f)
+    r = (data.xpos[b] + data.xmat[b].reshape(3, 3) @ push.local_point - data.xipos[b]).tolist()
+    fx, fy, fz = f.tolist()
+    out = data.xfrc_applied[b]
+    out[:3] = f
+    out[3:] = (r[1] * fz - r[2] * fy, r[2] * fx - r[0] * fz, r[0] * fy - r[1] * fx)
     return f

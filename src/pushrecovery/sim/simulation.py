@@ -102,6 +102,8 @@ class Simulation:
         stop_at = None
         impulse = 0.0
         push = self.push
+        if push is not None:  # mean force of every tick's interval, exact impulse
+            push_force = push.mean_forces(np.arange(n_ticks) * tc, tc)
         n_sub = self.n_sub
         t_start = d.time
         controller = self.controller
@@ -143,7 +145,7 @@ class Simulation:
             pd.write(d.ctrl, cmd.target, cmd.target_vel, cmd.tau_ff)
             if push is not None:
                 if push.start - tc < t < push.end:
-                    f = apply_push(push, d, t, t + tc)
+                    f = apply_push(push, d, t, t + tc, push_force[k])
                     impulse += float(np.linalg.norm(f)) * tc
                     rec.push_force[k] = f
                 else:

@@ -16,8 +16,6 @@ contact.
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 
 from pushrecovery.stepping.foot_target import StepPlan, heading_frame
@@ -68,7 +66,8 @@ class SwingTrajectory:
 
     def retarget(self, target: np.ndarray) -> None:
         """Move the landing point (the path keeps its start and timing)."""
-        self.plan = dataclasses.replace(self.plan, target=np.asarray(target, float))
+        p = self.plan
+        self.plan = StepPlan(p.side, p.start, np.asarray(target, float), p.duration, p.crossover, p.closing)
         self.peak = self._peak_gain * (0.15 * self.plan.length + 0.03 * self._height)
 
     def phase(self, t: float) -> float:
