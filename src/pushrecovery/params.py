@@ -53,6 +53,8 @@ class ModelParams:
     a_CoM: float = 40.0
     a_PUSH: float = 1.0
     crossover_speed: float = 0.4
+    restep_mos: float = 0.0
+    ds_hold: float = 0.25
     w_capture: float = 1.0
     capture_margin: float = 0.05
     capture_margin_side: float = 0.2
@@ -142,6 +144,15 @@ BOUNDS: dict[str, Bound] = {
         0.0, 0.4, "m", "sideways distance beyond the predicted XCoM the foot lands (1.75 m body)"
     ),
     "crossover_speed": Bound(0.0, 2.0, "m/s", "lateral CoM speed at trigger above which a crossover step is taken"),
+    "ds_hold": Bound(
+        0.05,
+        0.5,
+        "-",
+        "after a step the CoM is held between the feet, this fraction of their distance from each (ours)",
+    ),
+    "restep_mos": Bound(
+        -0.2, 0.3, "m", "after the first step, another needs TtBoS < T and a margin of stability below this (ours)"
+    ),
     "closing_distance": Bound(0.05, 1.0, "-", "feet farther apart than this fraction of H get a closing step"),
     **_gain_bounds(),
 }

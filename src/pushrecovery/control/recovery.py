@@ -156,7 +156,7 @@ class RecoveryController(Controller):
         mu = stickiness_friction(params.S, character.body.friction)
         for s in SIDES:
             m.geom_friction[self.foot_geom[s], 0] = mu
-        self.sm = LocomotionStateMachine(params.T)
+        self.sm = LocomotionStateMachine(params.T, params.restep_mos)
         self._extras: dict[str, float] = {}
         self.reset(None)
 
@@ -244,7 +244,7 @@ class RecoveryController(Controller):
         return self._bos
 
     # -- decisions ---------------------------------------------------------------------
-    def _choose(self, vel, fz, sole) -> tuple[str, bool]:
+    def _choose(self, vel, fz, sole, com) -> tuple[str, bool]:
         """Swing leg and whether the step is a crossover, from where the CoM heads."""
         fwd, right = heading_frame(self.yaw)
         v_r = float(vel[:2] @ right)
@@ -256,6 +256,14 @@ class RecoveryController(Controller):
             # other side-step form, the unloaded leg first stepping in beside the loaded
             # one, was tried and fell more often (BENCHMARKS.md).
             toward = "r" if v_r > 0 else "l"
+            # From a wide stance with the CoM already past the middle of the feet (after
+            # a side step), the trailing foot steps in under the body: lifting the
+            # leading foot would leave the body on a foot it has moved away from.
+            sgn = 1.0 if v_r > 0 else -1.0
+            width = sgn * float((sole[toward][:2] - sole[other(toward)][:2]) @ right)
+            past = sgn * float((com[:2] - sole[other(toward)][:2]) @ right)
+            if width > 1.5 * self.hip_width and past > 0.5 * width:
+                return other(toward), False
             if abs(v_r) > self.p.crossover_speed:
                 return other(toward), True
             return toward, False
@@ -386,10 +394,19 @@ class RecoveryController(Controller):
             bm = dataclasses.replace(bm, ttbos=math.inf)  # no stepping while settling, or in space
         prev = self.sm.state
         if prev == STANDING:
-            side, cross = self._choose(vel, fz, sole) if bm.ttbos < p.T else ("r", False)
+            side, cross = self._choose(vel, fz, sole, com) if bm.ttbos < p.T else ("r", False)
+            if self.stepped and bm.mos >= p.restep_mos:
+                # Going beyond the paper: after the first step, a new step also needs the
+                # XCoM beyond the support (MoS < restep_mos, Hof's condition), as the
+                # re-step at the end of a step does (the state machine). TtBoS alone (at
+                # a threshold near 1 s) kept a body stepping long after a push: a moving
+                # body is always less than 1 s from the edge of its support, even one
+                # its ankles and hips will stop (10 s runs: 25-28 side steps).
+                side, cross = "r", False
+                bm = dataclasses.replace(bm, ttbos=math.inf)
         else:
             side, cross = (other(self.sm.swing), None) if self.sm.swing else ("r", False)
-        tr = self.sm.update(bm.ttbos, step_done, fallen, side)
+        tr = self.sm.update(bm.ttbos, step_done, fallen, side, bm.mos)
         if tr.start:
             if cross is None:  # a re-step with the other leg: never a crossover
                 cross = False
@@ -434,7 +451,7 @@ class RecoveryController(Controller):
         if state == FALLEN:
             target[:] = 0.0
         elif state == STANDING:
-            self._double_stance(d, target)
+            self._double_stance(d, target, com)
             wsum = fz["r"] + fz["l"]
             w = {s: (fz[s] / wsum if wsum > 1e-6 else 0.5) for s in SIDES}
             # double support: the straight legs carry the weight on their knee stops, as
@@ -612,12 +629,26 @@ class RecoveryController(Controller):
         sol = leg_ik(self.geom, rel, _rz(self.planted_yaw[side] - self.yaw), side)
         target[self.leg_idx[side]] = sol.as_array()
 
-    def _double_stance(self, d, target) -> None:
+    def _double_stance(self, d, target, com) -> None:
         # The pelvis target slides toward the feet's midpoint (time constant tau_ds) rather
         # than jumping there at touch-down: a jump of 20 cm saturated the ankles, tipped
         # the feet and re-triggered steps. Once it has arrived, the targets depend only on
         # where the feet are planted and are recomputed only when a foot moves (1 mm).
-        mid = 0.5 * (d.xpos[self.foot_body["r"]][:2] + d.xpos[self.foot_body["l"]][:2]) + self.com_rel0
+        ar, al = d.xpos[self.foot_body["r"]][:2], d.xpos[self.foot_body["l"]][:2]
+        mid = 0.5 * (ar + al) + self.com_rel0
+        if self.stepped and self.p.ds_hold < 0.5:
+            # Going beyond the paper: after a step the CoM is not pulled back to the feet's
+            # midpoint (which walked the body back over its trailing foot and into a
+            # backward step) but held where it is along the line between the feet, at
+            # least ds_hold of their distance from either foot; velocity compensation
+            # brings it to rest there.
+            e = al - ar
+            L = math.hypot(e[0], e[1])
+            if L > 1e-6:
+                e = e / L
+                a = float((com[:2] - mid) @ e)
+                lim = (0.5 - self.p.ds_hold) * L
+                mid = mid + min(max(a, -lim), lim) * e
         goal = mid + self.com_off0
         if self._ds_pel is None:
             self._ds_pel = d.xpos[self.pelvis][:2].copy()

@@ -39,10 +39,13 @@ class LocomotionStateMachine:
 
     Args:
         threshold: TtBoS threshold T [s].
+        restep_mos: at the end of a step, the other leg steps only if the margin of
+            stability is also below this [m] (+inf: TtBoS alone decides, as in the paper).
     """
 
-    def __init__(self, threshold: float):
+    def __init__(self, threshold: float, restep_mos: float = float("inf")):
         self.threshold = threshold
+        self.restep_mos = restep_mos
         self.state = STANDING
         self.swing: str | None = None
 
@@ -53,7 +56,9 @@ class LocomotionStateMachine:
         """TtBoS below the threshold (negative when the CoM is already outside)."""
         return ttbos < self.threshold
 
-    def update(self, ttbos: float, step_done: bool, fallen: bool, preferred_side: str) -> Transition:
+    def update(
+        self, ttbos: float, step_done: bool, fallen: bool, preferred_side: str, mos: float = -float("inf")
+    ) -> Transition:
         """Advance one tick.
 
         Args:
@@ -61,6 +66,7 @@ class LocomotionStateMachine:
             step_done: the current swing foot has landed (ignored while standing).
             fallen: a fall was detected.
             preferred_side: leg to use if a step starts from standing.
+            mos: margin of stability [m] (used for the re-step, see ``restep_mos``).
         """
         if self.state == FALLEN:
             return Transition()
@@ -75,7 +81,7 @@ class LocomotionStateMachine:
             return Transition()
         if not step_done:
             return Transition()
-        if self.unbalanced(ttbos):
+        if self.unbalanced(ttbos) and mos < self.restep_mos:
             self.swing = other(self.swing)
             self.state = swing_state(self.swing)
             return Transition(start=True, side=self.swing)
