@@ -46,3 +46,19 @@ def test_cancelled_micro_step_goes_back_to_standing():
     sm.update(0.2, False, False, "r")
     sm.cancel()
     assert sm.state == STANDING and sm.swing is None
+
+
+def test_re_step_needs_the_xcom_beyond_the_support():
+    """With ``restep_mos``, a landing below the TtBoS threshold re-steps only while the
+    margin of stability is below it (the XCoM beyond the support)."""
+    sm = LocomotionStateMachine(0.5, restep_mos=0.0)
+    sm.update(0.2, False, False, "r")
+    tr = sm.update(0.3, True, False, "r", mos=0.04)  # TtBoS short, XCoM inside: stand
+    assert tr.stop and sm.state == STANDING
+    sm.update(0.2, False, False, "l")
+    tr = sm.update(0.3, True, False, "r", mos=-0.02)  # XCoM outside: the other leg steps
+    assert tr.start and tr.side == "r" and sm.state == STEP_RIGHT
+    # without restep_mos (the paper's rule) TtBoS alone decides
+    sm = LocomotionStateMachine(0.5)
+    sm.update(0.2, False, False, "r")
+    assert sm.update(0.3, True, False, "r", mos=0.04).start

@@ -3,7 +3,8 @@
 The grid runs in parallel worker processes; each worker compiles the character once and
 reuses the model for all its cells. Rows are appended to ``sweep.csv`` as they finish,
 so an interrupted sweep resumes where it stopped: cells already in the file are not
-recomputed. ``sweep.json`` records the sweep's definition; resuming with another
+recomputed. A cell's run stops as a validation trial's does: once the body has been at
+rest for 1 s (its CoM settled within 1 cm), or 0.5 s after a fall. ``sweep.json`` records the sweep's definition; resuming with another
 definition is an error.
 
 (We measured the alternative, MuJoCo 4's ``mujoco.batch``: it steps the physics of all
@@ -115,7 +116,9 @@ def _run_cell(spec: SweepSpec, force: float, duration: float) -> dict:
     ch = _WORKER_CHARACTER.get(key)
     if ch is None:
         ch = _WORKER_CHARACTER[key] = make_character(spec.body)
-    sim = SimConfig(duration=max(5.0, spec.start + duration + spec.settle_after))
+    # the validation's stopping rules: 1 s at rest (settled within 1 cm) or 0.5 s after a
+    # fall ends a cell's run; neither changes its outcome, steps or final displacement
+    sim = SimConfig(duration=max(5.0, spec.start + duration + spec.settle_after), stop_after_rest=1.0, after_fall=0.5)
     push = PushConfig(force=force, duration=duration, angle=spec.angle, profile=spec.profile, start=spec.start)
     r = simulate(Scenario(body=spec.body, push=push, sim=sim, params=spec.params), character=ch)
     s = r.summary

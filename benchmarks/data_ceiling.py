@@ -1,0 +1,149 @@
+"""How well can *any* model predict the trials from what a simulation is given?
+
+    python benchmarks/data_ceiling.py [--trials PATH] [--held-out S1,S2,...]
+
+A simulation of a trial sees the push (peak force, duration, impulse, direction) and the
+subject's height and mass, nothing else. This script fits simple statistical predictors
+on exactly those inputs and scores them the way ``pushrecovery validate`` scores the
+simulator, leave-one-subject-out (each subject predicted from the other 13, like the
+held-out validation):
+
+* step / no step: per direction, the best threshold on the velocity change the push
+  gives the body, dv = impulse / mass [m/s] (fitted on all trials, in sample: an upper
+  bound for a one-number rule; and leave-subject-out), and a logistic regression on
+  log dv, log(peak / mass) and duration;
+* final CoM displacement of the people who stepped: least squares on dv, peak / mass,
+  duration and the direction, leave-subject-out (MAE and correlation), and the same
+  with the *measured* peak CoM speed added (an oracle no simulation has).
+
+With ``--held-out``, the predictors are also fitted on the other subjects and scored on
+the named ones (the calibration's held-out split), for comparison with
+``pushrecovery validate --subjects ...``.
+
+These are ceilings of the data, not of a method: people of the same size given the same
+push differ (subjects step on 12-81% of their trials).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from collections import defaultdict
+
+import numpy as np
+from scipy.optimize import minimize
+
+from pushrecovery.data.trials import load_trials
+
+
+def _threshold_rule(dv: np.ndarray, y: np.ndarray) -> float:
+    """Threshold on dv with the best accuracy (step when dv >= threshold)."""
+    ths = np.unique(dv)
+    acc = [np.mean((dv >= th) == y) for th in ths]
+    return float(ths[int(np.argmax(acc))])
+
+
+def _logistic(X: np.ndarray, y: np.ndarray):
+    mu, sd = X.mean(0), X.std(0) + 1e-12
+    Z = np.c_[np.ones(len(X)), (X - mu) / sd]
+
+    def nll(w):
+        z = Z @ w
+        return float(np.sum(np.logaddexp(0.0, z) - y * z) + 0.5 * np.sum(w[1:] ** 2))
+
+    w = minimize(nll, np.zeros(Z.shape[1]), method="BFGS").x
+    return lambda Xb: (np.c_[np.ones(len(Xb)), (Xb - mu) / sd] @ w) > 0.0
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--trials", default=None, help="trial folder (default: ../shared/data/push-trials)")
+    ap.add_argument("--held-out", default="", help="comma-separated subjects to score a fit on the others")
+    a = ap.parse_args()
+    trials = load_trials(a.trials)
+    if isinstance(trials, tuple):
+        trials = trials[0]
+    y = np.array([t.stepped for t in trials], bool)
+    dv = np.array([t.impulse / t.mass for t in trials])
+    ang = np.array([t.angle for t in trials])
+    subj = np.array([t.subject for t in trials])
+    X = np.c_[np.log(dv), np.log([t.peak_force / t.mass for t in trials]), [t.duration for t in trials]]
+    angles = sorted(set(ang.tolist()))
+
+    print(f"{len(trials)} trials, {len(set(subj))} subjects, {y.mean():.3f} stepped")
+    rates = defaultdict(list)
+    for t in trials:
+        rates[t.subject].append(t.stepped)
+    r = [np.mean(v) for v in rates.values()]
+    print(f"per-subject step rate: {min(r):.2f}-{max(r):.2f}")
+
+    in_sample = {}
+    loso_th = np.zeros(len(trials), bool)
+    loso_lr = np.zeros(len(trials), bool)
+    for an in angles:
+        m = ang == an
+        th = _threshold_rule(dv[m], y[m])
+        in_sample[an] = float(np.mean((dv[m] >= th) == y[m]))
+        for s in set(subj.tolist()):
+            fit, test = m & (subj != s), m & (subj == s)
+            if test.any():
+                loso_th[test] = dv[test] >= _threshold_rule(dv[fit], y[fit])
+                loso_lr[test] = _logistic(X[fit], y[fit].astype(float))(X[test])
+    total = sum(in_sample[an] * np.sum(ang == an) for an in angles) / len(trials)
+    print("step trigger accuracy")
+    print(
+        f"  dv threshold per direction, in sample (upper bound): {total:.3f}  by direction "
+        + ", ".join(f"{an:g}: {in_sample[an]:.3f}" for an in angles)
+    )
+    print(f"  dv threshold per direction, leave-subject-out:       {np.mean(loso_th == y):.3f}")
+    print(f"  logistic per direction, leave-subject-out:           {np.mean(loso_lr == y):.3f}")
+    held = [x for x in a.held_out.split(",") if x]
+    if held:
+        h = np.isin(subj, held)
+        pred = np.zeros(len(trials), bool)
+        for an in angles:
+            m = ang == an
+            pred[m & h] = dv[m & h] >= _threshold_rule(dv[m & ~h], y[m & ~h])
+        tp, fp = np.sum(pred & y & h), np.sum(pred & ~y & h)
+        fn = np.sum(~pred & y & h)
+        print(
+            f"  dv threshold fitted on the others, on {', '.join(held)} ({h.sum()} trials): "
+            f"accuracy {np.mean(pred[h] == y[h]):.3f}, sensitivity {tp / (tp + fn):.3f}, precision {tp / (tp + fp):.3f}"
+        )
+
+    st = [t for t in trials if t.stepped]
+    d = np.array([math.hypot(t.final_x, t.final_y) for t in st])
+    s_subj = np.array([t.subject for t in st])
+
+    def design(oracle: bool) -> np.ndarray:
+        cols = [
+            [1.0, t.impulse / t.mass, t.peak_force / t.mass, t.duration] + [float(t.angle == an) for an in angles[1:]]
+            for t in st
+        ]
+        A = np.array(cols)
+        return np.c_[A, [t.max_speed for t in st]] if oracle else A
+
+    print(f"final displacement of the {len(st)} stepped trials (mean {d.mean():.3f} m, s.d. {d.std():.3f} m)")
+    for oracle, label in ((False, "push and body"), (True, "push, body and measured peak speed (oracle)")):
+        A = design(oracle)
+        pred = np.zeros(len(st))
+        for s in set(s_subj.tolist()):
+            te = s_subj == s
+            w, *_ = np.linalg.lstsq(A[~te], d[~te], rcond=None)
+            pred[te] = A[te] @ w
+        print(
+            f"  least squares on {label}, leave-subject-out: MAE {np.mean(np.abs(pred - d)):.3f} m, "
+            f"r {np.corrcoef(pred, d)[0, 1]:.3f}"
+        )
+        if held:
+            h = np.isin(s_subj, held)
+            w, *_ = np.linalg.lstsq(A[~h], d[~h], rcond=None)
+            ph = A[h] @ w
+            print(
+                f"    fitted on the others, on the held-out subjects ({h.sum()} stepped trials): "
+                f"MAE {np.mean(np.abs(ph - d[h])):.3f} m, r {np.corrcoef(ph, d[h])[0, 1]:.3f}"
+            )
+
+
+if __name__ == "__main__":
+    main()
