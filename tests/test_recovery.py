@@ -157,15 +157,23 @@ def test_high_pushes_from_behind_end_as_far_as_people_do(character, force):
     assert lo <= r.summary["final_com_displacement_m"] <= hi
 
 
+#: 5th-95th percentile of the final CoM displacement of the people who stepped after a
+#: high-intensity push from each side / oblique direction (../shared/data/push-trials,
+#: 37-44 trials each) [m]
+HUMAN_PH_DISPLACEMENT = {0.0: (0.313, 1.055), 45.0: (0.261, 0.827), 135.0: (0.127, 0.866), 180.0: (0.319, 0.787)}
+
+
 @pytest.mark.parametrize("angle", [0.0, 45.0, 135.0, 180.0])
-def test_high_lateral_and_oblique_pushes_do_not_fall(character, angle):
+def test_high_lateral_and_oblique_pushes_are_recovered(character, angle):
     """The high-intensity median push from the side and at 45 / 135 deg is stepped
-    through without a fall. (Not asserted because it does not hold: coming to rest. With
-    the calibrated defaults the character keeps side-stepping at 2-3 steps/s; see the
-    issue notes.)"""
+    through without a fall, the character comes to rest within the 5 s, as far from where
+    it stood as the people who stepped."""
     r = _run(angle, HIGH, character)
     assert r.summary["outcome"] == "stepped"
     assert r.summary["n_steps"] >= 1
+    assert r.summary["time_to_rest_s"] is not None
+    lo, hi = HUMAN_PH_DISPLACEMENT[angle]
+    assert lo <= r.summary["final_com_displacement_m"] <= hi
 
 
 @pytest.mark.parametrize("height,mass", [(1.55, 50.0), (1.55, 100.0), (1.95, 50.0), (1.95, 100.0)])
