@@ -394,7 +394,6 @@ class RecoveryController(Controller):
             bm = dataclasses.replace(bm, ttbos=math.inf)  # no stepping while settling, or in space
         prev = self.sm.state
         if prev == STANDING:
-            side, cross = self._choose(vel, fz, sole, com) if bm.ttbos < p.T else ("r", False)
             if self.stepped and bm.mos >= p.restep_mos:
                 # Going beyond the paper: after the first step, a new step also needs the
                 # XCoM beyond the support (MoS < restep_mos, Hof's condition), as the
@@ -402,8 +401,8 @@ class RecoveryController(Controller):
                 # a threshold near 1 s) kept a body stepping long after a push: a moving
                 # body is always less than 1 s from the edge of its support, even one
                 # its ankles and hips will stop (10 s runs: 25-28 side steps).
-                side, cross = "r", False
                 bm = dataclasses.replace(bm, ttbos=math.inf)
+            side, cross = self._choose(vel, fz, sole, com) if bm.ttbos < p.T else ("r", False)
         else:
             side, cross = (other(self.sm.swing), None) if self.sm.swing else ("r", False)
         tr = self.sm.update(bm.ttbos, step_done, fallen, side, bm.mos)

@@ -111,8 +111,7 @@ class Push:
 
     def mean_force(self, t0: float, t1: float) -> float:
         """Mean force magnitude over [t0, t1] [N]: exact impulse / (t1 - t0)."""
-        c = self.profile.cumulative((np.array([t0, t1]) - self.start) / self.duration)
-        return float(self.peak * self.duration * (c[1] - c[0]) / (t1 - t0))
+        return float(self.mean_forces(np.array([t0]), t1 - t0)[0])
 
     def mean_forces(self, t0: np.ndarray, dt: float) -> np.ndarray:
         """:meth:`mean_force` over each interval [t0_i, t0_i + dt] at once [N]."""
