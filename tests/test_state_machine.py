@@ -62,3 +62,21 @@ def test_re_step_needs_the_xcom_beyond_the_support():
     sm = LocomotionStateMachine(0.5)
     sm.update(0.2, False, False, "r")
     assert sm.update(0.3, True, False, "r", mos=0.04).start
+
+
+def test_after_the_first_step_a_step_from_standing_needs_the_xcom_beyond_the_support():
+    """The re-step gate holds from standing too, but not for the first step; a step
+    cancelled by the micro-step filter does not count as the first."""
+    sm = LocomotionStateMachine(0.5, restep_mos=0.0)
+    assert not sm.stepped
+    tr = sm.update(0.3, False, False, "r", mos=0.05)  # first step: TtBoS alone decides
+    assert tr.start and sm.stepped
+    sm.cancel()  # filtered out: not a step
+    assert not sm.stepped and sm.state == STANDING
+    assert sm.update(0.3, False, False, "l", mos=0.05).start
+    sm.update(0.9, True, False, "l", mos=0.05)  # landed, balanced: stand
+    assert sm.state == STANDING and sm.stepped
+    assert not sm.update(0.3, False, False, "r", mos=0.05).start  # XCoM inside the support
+    assert sm.update(0.3, False, False, "r", mos=-0.01).start  # beyond it
+    sm.reset()
+    assert not sm.stepped

@@ -42,7 +42,7 @@ from pushrecovery.control.wholebody import FootRootedChain, com_jacobian
 from pushrecovery.ik.leg import LegGeometry, leg_ik
 from pushrecovery.params import ModelParams
 from pushrecovery.stepping.foot_target import StepPlan, heading_frame, plan_step, step_time
-from pushrecovery.stepping.state_machine import LocomotionStateMachine, other, swing_state
+from pushrecovery.stepping.state_machine import LocomotionStateMachine, other
 from pushrecovery.stepping.swing import SwingTrajectory
 
 SIDES = ("r", "l")
@@ -60,6 +60,11 @@ _LEG_DOF_NAMES = (
 def _rz(yaw: float) -> np.ndarray:
     c, s = math.cos(yaw), math.sin(yaw)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _finite(x: float) -> float:
+    """A recorded value: +-inf as +-99."""
+    return x if math.isfinite(x) else (99.0 if x > 0 else -99.0)
 
 
 def _cross(a, b) -> tuple[float, float, float]:
@@ -165,7 +170,6 @@ class RecoveryController(Controller):
         self.sm.reset()
         self.plan: StepPlan | None = None
         self.traj: SwingTrajectory | None = None
-        self.stepped = False
         self.last_swing: str | None = None
         self.planted_yaw = {s: 0.0 for s in SIDES}
         self.planted_xy: dict[str, np.ndarray] = {}
@@ -324,7 +328,6 @@ class RecoveryController(Controller):
         self.traj = SwingTrajectory(plan, t, self.H, self.p.H_s, self.yaw, detour=self._detour(plan, sole[stance]))
         self.com_start = com.copy()
         self.n_steps += 1
-        self.stepped = True
         self.step_kinds.append("closing" if closing else ("crossover" if crossover else "side"))
         return True
 
@@ -394,15 +397,8 @@ class RecoveryController(Controller):
             bm = dataclasses.replace(bm, ttbos=math.inf)  # no stepping while settling, or in space
         prev = self.sm.state
         if prev == STANDING:
-            if self.stepped and bm.mos >= p.restep_mos:
-                # Going beyond the paper: after the first step, a new step also needs the
-                # XCoM beyond the support (MoS < restep_mos, Hof's condition), as the
-                # re-step at the end of a step does (the state machine). TtBoS alone (at
-                # a threshold near 1 s) kept a body stepping long after a push: a moving
-                # body is always less than 1 s from the edge of its support, even one
-                # its ankles and hips will stop (10 s runs: 25-28 side steps).
-                bm = dataclasses.replace(bm, ttbos=math.inf)
-            side, cross = self._choose(vel, fz, sole, com) if bm.ttbos < p.T else ("r", False)
+            # the leg is chosen only when a step will start (restep gate: the state machine)
+            side, cross = self._choose(vel, fz, sole, com) if self.sm.wants_step(bm.ttbos, bm.mos) else ("r", False)
         else:
             side, cross = (other(self.sm.swing), None) if self.sm.swing else ("r", False)
         tr = self.sm.update(bm.ttbos, step_done, fallen, side, bm.mos)
@@ -426,7 +422,7 @@ class RecoveryController(Controller):
             self.yaw = 0.5 * (self.planted_yaw["r"] + self.planted_yaw["l"])
         if (
             self.sm.state == STANDING
-            and self.stepped
+            and self.sm.stepped
             and not self.closed
             and bm.ttbos >= p.T
             and float(np.hypot(*vel[:2])) < 0.05
@@ -436,7 +432,7 @@ class RecoveryController(Controller):
                 # Closing step: the trailing foot comes up under the body (see _start_step)
                 self.closed = True
                 trail = other(self.last_swing)
-                self.sm.state, self.sm.swing = swing_state(trail), trail
+                self.sm.begin(trail)
                 self._start_step(trail, False, t, d, com, vel, sole, closing=True)
 
         target = cmd.target
@@ -553,7 +549,11 @@ class RecoveryController(Controller):
         cmd.target_vel = self._target_vel
         cmd.state = state
         ex = self._extras
-        ex["ttbos_s"] = bm.ttbos if math.isfinite(bm.ttbos) else (99.0 if bm.ttbos > 0 else -99.0)
+        ex["ttbos_s"] = _finite(bm.ttbos)
+        # the TtBoS the stepping decision acts on: +inf (99) while the re-step gate holds
+        # (after a step, with the XCoM inside the support) or while settling
+        gated = self.sm.state == STANDING and self.sm.stepped and bm.mos >= p.restep_mos
+        ex["step_ttbos_s"] = 99.0 if (gated or t < self.settle) else ex["ttbos_s"]
         ex["dtb_m"] = bm.dtb if math.isfinite(bm.dtb) else -99.0
         ex["mos_m"] = bm.mos if math.isfinite(bm.mos) else -99.0
         tgt = self.plan.target if (self.plan is not None and self.traj is not None) else (math.nan, math.nan)
@@ -635,7 +635,7 @@ class RecoveryController(Controller):
         # where the feet are planted and are recomputed only when a foot moves (1 mm).
         ar, al = d.xpos[self.foot_body["r"]][:2], d.xpos[self.foot_body["l"]][:2]
         mid = 0.5 * (ar + al) + self.com_rel0
-        if self.stepped and self.p.ds_hold < 0.5:
+        if self.sm.stepped and self.p.ds_hold < 0.5:
             # Going beyond the paper: after a step the CoM is not pulled back to the feet's
             # midpoint (which walked the body back over its trailing foot and into a
             # backward step) but held where it is along the line between the feet, at

@@ -34,7 +34,8 @@ from pushrecovery.sim.config import SimConfig, substeps
 from pushrecovery.sim.recording import Recording
 
 #: smallest time to the support's boundary [s] of a rest that counts for
-#: ``SimConfig.stop_after_rest`` (a controller that reports ``ttbos_s``).
+#: ``SimConfig.stop_after_rest``: the TtBoS the controller's stepping decision acts on
+#: (``step_ttbos_s``) where it reports one, else its ``ttbos_s``.
 REST_TTBOS = 2.0
 #: largest CoM drift [m] over a rest that counts for ``SimConfig.stop_after_rest``.
 REST_DRIFT = 0.01
@@ -136,7 +137,7 @@ class Simulation:
                     extras_names = list(ex)
                     for a in extras_names:
                         rec.extras[a] = np.full(n_ticks, np.nan)
-                    ttbos = rec.extras.get("ttbos_s")
+                    ttbos = rec.extras.get("step_ttbos_s", rec.extras.get("ttbos_s"))
                 for a in extras_names:
                     rec.extras[a][k] = ex[a]
             if cmd.kp is not None:

@@ -5,6 +5,13 @@ and the step progress; outputs are the state and, on a transition, which leg swi
 
     S0 standing --TtBoS < T--> S1 / S2 (the leg chosen from where the CoM is heading)
     S1 / S2 --step done, TtBoS < T--> the other leg steps (S2 / S1)
+
+Beyond the paper, with ``restep_mos`` finite: every step after the first (a re-step at
+touch-down, or a new step from standing) also needs MoS < restep_mos, the XCoM beyond
+the support (Hof's condition at restep_mos = 0). With T near 1 s TtBoS alone keeps a
+moving body stepping: it is always less than 1 s from the edge of its support, even when
+its ankles and hips will stop it.
+
     S1 / S2 --step done, balanced--> S0
     any --fall--> FALLEN (absorbing)
 """
@@ -39,8 +46,12 @@ class LocomotionStateMachine:
 
     Args:
         threshold: TtBoS threshold T [s].
-        restep_mos: at the end of a step, the other leg steps only if the margin of
-            stability is also below this [m] (+inf: TtBoS alone decides, as in the paper).
+        restep_mos: every step after the first (at the end of a step, or from standing)
+            also needs the margin of stability below this [m] (+inf: TtBoS alone decides,
+            as in the paper).
+
+    Attributes:
+        stepped: a step has been started since :meth:`reset` (and not cancelled).
     """
 
     def __init__(self, threshold: float, restep_mos: float = float("inf")):
@@ -48,13 +59,29 @@ class LocomotionStateMachine:
         self.restep_mos = restep_mos
         self.state = STANDING
         self.swing: str | None = None
+        self.stepped = False
+        self._stepped_before = False
 
     def reset(self) -> None:
         self.state, self.swing = STANDING, None
+        self.stepped = self._stepped_before = False
 
     def unbalanced(self, ttbos: float) -> bool:
         """TtBoS below the threshold (negative when the CoM is already outside)."""
         return ttbos < self.threshold
+
+    def wants_step(self, ttbos: float, mos: float = -float("inf")) -> bool:
+        """Would a step start (from standing) or follow (at touch-down) now?
+
+        TtBoS below T; after the first step, also MoS below ``restep_mos``.
+        """
+        return self.unbalanced(ttbos) and (not self.stepped or mos < self.restep_mos)
+
+    def begin(self, side: str) -> None:
+        """Enter the swing state of ``side`` (a step the controller starts itself, such
+        as the closing step)."""
+        self._stepped_before = self.stepped
+        self.state, self.swing, self.stepped = swing_state(side), side, True
 
     def update(
         self, ttbos: float, step_done: bool, fallen: bool, preferred_side: str, mos: float = -float("inf")
@@ -74,21 +101,21 @@ class LocomotionStateMachine:
             self.state, self.swing = FALLEN, None
             return Transition(stop=True)
         if self.state == STANDING:
-            if self.unbalanced(ttbos):
-                self.swing = preferred_side
-                self.state = swing_state(preferred_side)
+            if self.wants_step(ttbos, mos):
+                self.begin(preferred_side)
                 return Transition(start=True, side=preferred_side)
             return Transition()
         if not step_done:
             return Transition()
-        if self.unbalanced(ttbos) and mos < self.restep_mos:
-            self.swing = other(self.swing)
-            self.state = swing_state(self.swing)
+        if self.wants_step(ttbos, mos):
+            self.begin(other(self.swing))
             return Transition(start=True, side=self.swing)
         self.state, self.swing = STANDING, None
         return Transition(stop=True)
 
     def cancel(self) -> None:
-        """Abandon a step that was filtered out (micro-step): back to standing."""
+        """Abandon a step that was filtered out (micro-step): back to standing, and
+        ``stepped`` as it was before the step began."""
         if self.state in (STEP_RIGHT, STEP_LEFT):
             self.state, self.swing = STANDING, None
+            self.stepped = self._stepped_before
