@@ -72,7 +72,7 @@ def runs(trials, tmp_path_factory):
     """An uninterrupted PSO run, and one stopped after 1 iteration then resumed (in a
     scratch working folder, to see that pyswarms leaves no report.log)."""
     folder = tmp_path_factory.mktemp("calibration")
-    kw = dict(n_particles=N_PARTICLES, seed=SEED, bounds=BOUNDS, sim=SIM)
+    kw = dict(n_particles=N_PARTICLES, seed=SEED, bounds=BOUNDS, sim=SIM, optimizer="pso")
     np.random.seed(12345)
     caller_rng = np.random.get_state()
     with contextlib.chdir(folder), LocalEvaluator(2) as ev:
@@ -172,6 +172,22 @@ def test_dask_gives_the_local_costs(trials):
     assert np.all(np.isfinite(local)) and local[0] != local[1]
     np.testing.assert_array_equal(remote, local)
     assert single == local[0]
+
+
+def test_cma_resume_is_exact_and_one_parameter_works(trials, tmp_path):
+    """CMA-ES (the default optimizer): stopped after 1 iteration and resumed, it ends as an
+    uninterrupted run; one parameter alone (padded with an ignored coordinate) is searched
+    within its bounds."""
+    kw = dict(n_particles=4, seed=SEED, bounds=BOUNDS, sim=SIM)
+    with LocalEvaluator(2) as ev:
+        full = calibrate(trials, NAMES, BASE, iters=2, evaluator=ev, checkpoint=tmp_path / "full.pkl", **kw)
+        calibrate(trials, NAMES, BASE, iters=1, evaluator=ev, checkpoint=tmp_path / "part.pkl", **kw)
+        resumed = calibrate(trials, NAMES, BASE, iters=2, evaluator=ev, checkpoint=tmp_path / "part.pkl", **kw)
+        one = calibrate(trials[1:], NAMES[:1], BASE, 3, 1, SEED, ev, bounds=((0.8,), (2.2,)), sim=SIM)
+    assert full.optimizer == "cma" and len(full.history) == 2
+    assert resumed.history == full.history and resumed.vector == full.vector and resumed.cost == full.cost
+    assert one.optimizer == "cma" and len(one.vector) == 1 and 0.8 <= one.vector[0] <= 2.2
+    assert math.isfinite(one.cost)
 
 
 def test_cma_one_iteration(trials, tmp_path):

@@ -178,7 +178,11 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--max-trials", type=int, default=10, help="trials drawn from the calibration subjects (default 10)")
     c.add_argument("--val-fraction", type=float, default=0.3, help="fraction of subjects held out (default 0.3)")
     c.add_argument("--seed", type=int, default=0, help="seeds the split, the trial draw and the optimizer")
-    c.add_argument("--optimizer", default="pso", help="pso (default) or cma")
+    c.add_argument(
+        "--optimizer",
+        default="cma",
+        help="cma (CMA-ES, default: lower held-out error than PSO at the paper's budget) or pso (PySwarms, the paper's)",
+    )
     c.add_argument("--particles", type=int, default=20, help="swarm size / population (default 20)")
     c.add_argument("--iters", type=int, default=50, help="iterations (default 50)")
     c.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="local worker processes")

@@ -138,7 +138,10 @@ BOUNDS: dict[str, Bound] = {
     "a_PUSH": Bound(0.2, 3.0, "-", "push gain: the simulated push is a_PUSH times the requested one (1 = physical)"),
     "w_capture": Bound(0.0, 1.0, "-", "foot placement: 0 = eq. 6 alone, 1 = XCoM at touch-down + margin (ours)"),
     "capture_margin": Bound(
-        0.0, 0.3, "m", "forward/backward distance beyond the predicted XCoM the foot lands (1.75 m body)"
+        -0.3,
+        0.3,
+        "m",
+        "forward/backward distance beyond the predicted XCoM the foot lands (1.75 m body; < 0: short of it, more steps)",
     ),
     "capture_margin_side": Bound(
         0.0, 0.4, "m", "sideways distance beyond the predicted XCoM the foot lands (1.75 m body)"

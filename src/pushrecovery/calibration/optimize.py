@@ -41,7 +41,9 @@ CMA-ES
 another), population ``n_particles``: the same budget as the PSO per iteration.
 ``CMAOptions(seed=seed + 1)`` (cma reads a seed of 0 as "from the clock"); cma also draws
 from numpy's global RNG, which is handled as for PSO. The checkpoint is a pickle of the
-strategy object with the RNG state and the history (load only your own files).
+strategy object with the RNG state and the history (load only your own files). The cma
+package's bound handling needs two or more dimensions: one parameter is searched with a
+second, ignored coordinate (a flat direction of the cost, which CMA-ES leaves alone).
 """
 
 from __future__ import annotations
@@ -217,7 +219,7 @@ def calibrate(
     evaluator=None,
     checkpoint: str | Path | None = None,
     resume: bool = True,
-    optimizer: str = "pso",
+    optimizer: str = "cma",
     options: dict | None = None,
     progress: bool = False,
     *,
@@ -240,7 +242,8 @@ def calibrate(
         resume: continue from ``checkpoint`` if it exists (it must be of the same
             problem: trials, names, bounds, seed, swarm size, options, weights, sim);
             ``False`` starts afresh and overwrites it.
-        optimizer: ``"pso"`` or ``"cma"``.
+        optimizer: ``"cma"`` (CMA-ES, the default: lower held-out error than PSO at the
+            paper's budget, BENCHMARKS.md) or ``"pso"`` (PySwarms, the paper's).
         options: PSO options (``c1``, ``c2``, ``w``) over :data:`REFERENCE_PSO_OPTIONS`;
             for CMA-ES ``sigma0`` and any ``cma.CMAOptions`` key.
         progress: show a progress bar (tqdm) over the iterations.
@@ -407,24 +410,40 @@ def _run_pso(cost, lo, hi, n_particles, iters, seed, options, base_params, names
 # ---------------------------------------------------------------- CMA-ES
 
 
+def _global_randn(es):
+    """Point an unpickled strategy's normal sampler back at numpy's global RNG.
+
+    cma draws through ``opts['randn']`` and its sampler's ``randn``, bound methods of the
+    global ``RandomState``; pickling copies that ``RandomState`` into the checkpoint, and a
+    resumed strategy would draw from the copy, not from the state :class:`_GlobalRNG`
+    restores (measured: a resumed run left the uninterrupted one at its 2nd iteration).
+    """
+    es.opts["randn"] = np.random.randn
+    if hasattr(es, "sm") and hasattr(es.sm, "randn"):
+        es.sm.randn = np.random.randn
+    return es
+
+
 def _run_cma(cost, lo, hi, n_particles, iters, seed, options, base_params, names, ckpt, fingerprint, state, progress):
     import cma
 
     span = hi - lo
+    dim = max(len(names), 2)  # cma's bounds need >= 2 dimensions: pad one parameter
     if state is None:
         opts = dict(options)
         sigma0 = float(opts.pop("sigma0", CMA_SIGMA0))
         copts = cma.CMAOptions()
         copts.set({"verbose": -9, "verb_disp": 0, "verb_log": 0, "verb_time": False})
         copts.set(opts)
-        copts.set({"seed": seed + 1, "bounds": [[0.0] * len(names), [1.0] * len(names)], "popsize": n_particles})
+        copts.set({"seed": seed + 1, "bounds": [[0.0] * dim, [1.0] * dim], "popsize": n_particles})
         z0 = np.clip((base_params.as_vector(names) - lo) / span, 0.0, 1.0)
+        z0 = np.concatenate([z0, np.full(dim - len(names), 0.5)])
         rng = _GlobalRNG(seed)
         with rng:  # cma seeds and draws from np.random
             es = cma.CMAEvolutionStrategy(z0.tolist(), sigma0, copts)
         start, history, best_x, best = 0, [], None, math.inf
     else:
-        es, rng = state["es"], _GlobalRNG(state=state["rng"])
+        es, rng = _global_randn(state["es"]), _GlobalRNG(state=state["rng"])
         start, history = int(state["iteration"]), list(state["history"])
         best_x, best = np.array(state["best_x"], float), float(state["best_cost"])
     bar = _bar(progress, start, iters, "calibrate (cma)")
@@ -432,7 +451,7 @@ def _run_cma(cost, lo, hi, n_particles, iters, seed, options, base_params, names
         for i in range(start, iters):
             with rng:
                 Z = np.clip(np.array(es.ask(), float), 0.0, 1.0)
-            X = lo + Z * span
+            X = lo + Z[:, : len(names)] * span
             c = np.asarray(cost(X), float)
             with rng:
                 es.tell(list(Z), c.tolist())
