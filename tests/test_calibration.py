@@ -39,6 +39,9 @@ KNOWN = dataclasses.replace(BASE, a_PUSH=1.3, a_VEL=60.0)
 NAMES = ("a_PUSH", "a_VEL")
 BOUNDS = ((0.8, 20.0), (2.2, 140.0))  # the known values are off the centre (1.5, 80)
 SEED, N_PARTICLES, ITERS = 2, 6, 3
+# the synthetic "measurements" come from 2.5 s runs, cut before the stepping one is at
+# rest: the rest penalty would charge the known parameters for the cut
+WEIGHTS = CostWeights(w_rest=0.0)
 
 
 def synthetic_trial() -> Trial:
@@ -72,7 +75,7 @@ def runs(trials, tmp_path_factory):
     """An uninterrupted PSO run, and one stopped after 1 iteration then resumed (in a
     scratch working folder, to see that pyswarms leaves no report.log)."""
     folder = tmp_path_factory.mktemp("calibration")
-    kw = dict(n_particles=N_PARTICLES, seed=SEED, bounds=BOUNDS, sim=SIM, optimizer="pso")
+    kw = dict(n_particles=N_PARTICLES, seed=SEED, bounds=BOUNDS, sim=SIM, optimizer="pso", weights=WEIGHTS)
     np.random.seed(12345)
     caller_rng = np.random.get_state()
     with contextlib.chdir(folder), LocalEvaluator(2) as ev:
@@ -93,7 +96,7 @@ def runs(trials, tmp_path_factory):
 
 
 def test_cost_terms(trials):
-    w = CostWeights(w_step=2.0, w_displacement=3.0, w_speed=5.0, w_fall=100.0)
+    w = CostWeights(w_step=2.0, w_displacement=3.0, w_speed=5.0, w_fall=100.0, w_rest=7.0)
     stood, stepped = trials
     same = {
         "outcome": "stood",
@@ -112,7 +115,13 @@ def test_cost_terms(trials):
         "peak_speed": stepped.max_speed,
     }
     assert trial_error(stepped, o, w) == 100.0
-    assert trial_cost(KNOWN, trials, sim=SIM) == 0.0  # the known parameters reproduce the "measurements"
+    # still moving at the end of the run: the rest penalty (a fall pays only its own)
+    o = {**o, "outcome": "stepped", "at_rest": False}
+    assert trial_error(stepped, o, w) == 7.0
+    assert trial_error(stepped, {**o, "outcome": "fell"}, w) == 100.0
+    assert (
+        trial_cost(KNOWN, trials, sim=SIM, weights=WEIGHTS) == 0.0
+    )  # the known parameters reproduce the "measurements"
     with pytest.raises(PushRecoveryError, match="cost weight w_fall"):
         CostWeights(w_fall=-1.0)
 
@@ -178,7 +187,7 @@ def test_cma_resume_is_exact_and_one_parameter_works(trials, tmp_path):
     """CMA-ES (the default optimizer): stopped after 1 iteration and resumed, it ends as an
     uninterrupted run; one parameter alone (padded with an ignored coordinate) is searched
     within its bounds."""
-    kw = dict(n_particles=4, seed=SEED, bounds=BOUNDS, sim=SIM)
+    kw = dict(n_particles=4, seed=SEED, bounds=BOUNDS, sim=SIM, weights=WEIGHTS)
     with LocalEvaluator(2) as ev:
         full = calibrate(trials, NAMES, BASE, iters=2, evaluator=ev, checkpoint=tmp_path / "full.pkl", **kw)
         calibrate(trials, NAMES, BASE, iters=1, evaluator=ev, checkpoint=tmp_path / "part.pkl", **kw)

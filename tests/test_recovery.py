@@ -224,3 +224,18 @@ def test_from_a_wide_stance_the_trailing_foot_steps_in(character):
     narrow = {"r": np.array([0.09, 0.06, 0.0]), "l": np.array([-0.09, 0.06, 0.0])}
     assert ctl._choose(v, fz, narrow, np.array([0.05, 0.0, 0.9])) == ("r", False)  # side step out
     assert ctl._choose(4 * v, fz, narrow, np.array([0.05, 0.0, 0.9])) == ("l", True)  # crossover
+
+
+@pytest.mark.parametrize("angle", [90.0, 0.0])
+def test_closing_step_brings_the_feet_back_under_the_body(character, angle):
+    """With closing steps on (feet farther apart than closing_distance H after the
+    recovery), the trailing foot comes up beside the lead foot once the weight has been
+    shifted onto it, and the body comes to rest without a fall. (Off in the shipped set:
+    closing_distance = 0.6, see the README.)"""
+    params = dataclasses.replace(default_params(), closing_distance=0.15)
+    r = _run(angle, HIGH, character, params=params)
+    s = r.summary
+    assert "closing" in s["step_kinds"]
+    assert s["outcome"] == "stepped" and s["time_to_rest_s"] is not None
+    feet = r.recording.foot_pos[-1]
+    assert np.hypot(*(feet[0, :2] - feet[1, :2])) < 0.15 * 1.70

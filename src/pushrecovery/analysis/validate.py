@@ -15,7 +15,9 @@ with the measurements:
   control ticks within the limit, per exertion (hip/knee extension and flexion, ankle
   plantar- and dorsiflexion), over all trials;
 * step type: among the trials where both stepped, the fraction whose first simulated
-  step is of the human's kind (``CrossoverIndex`` 1: crossover, -1: side step).
+  step is of the human's kind (``CrossoverIndex`` 1: crossover, -1: side step);
+* falls, and ``not_at_rest``: runs that did not fall but were still moving at the end
+  (every person came to rest within the trial).
 
 The measured trials' series are too few for an SPM comparison of CoM trajectories (one
 trial with a CoM series and a known push): the report says so rather than testing one
@@ -40,6 +42,7 @@ from pushrecovery.params import ModelParams
 
 ROW_COLUMNS = (
     "subject",
+    "sc_index",
     "push_name",
     "angle_deg",
     "intensity",
@@ -57,6 +60,7 @@ ROW_COLUMNS = (
     "measured_peak_speed_m_s",
     "simulated_peak_speed_m_s",
     "simulated_step_onset_s",
+    "simulated_time_to_rest_s",
     "measured_step_type",
     "simulated_step_type",
 )
@@ -90,6 +94,7 @@ def _simulate_trial(trial: Trial, params: ModelParams) -> dict:
     kinds = s.get("step_kinds", [])
     row = {
         "subject": trial.subject,
+        "sc_index": trial.sc_index,  # with subject and push_name, identifies the trial
         "push_name": trial.push_name,
         "angle_deg": trial.angle,
         "intensity": trial.intensity,
@@ -107,6 +112,8 @@ def _simulate_trial(trial: Trial, params: ModelParams) -> dict:
         "measured_peak_speed_m_s": trial.max_speed,
         "simulated_peak_speed_m_s": s["peak_com_speed_m_s"],
         "simulated_step_onset_s": "" if s["first_step_onset_s"] is None else s["first_step_onset_s"],
+        # from push onset; empty: never at rest by the end of the 5 s run (or fell)
+        "simulated_time_to_rest_s": "" if s["time_to_rest_s"] is None else s["time_to_rest_s"],
         "measured_step_type": {1: "crossover", -1: "side", 0: ""}[trial.crossover],
         "simulated_step_type": ("crossover" if kinds and kinds[0] == "crossover" else "side") if kinds else "",
     }
@@ -179,6 +186,12 @@ def _metrics(rows: list[dict]) -> dict:
             else math.nan
         },
         "falls": int(sum(r["simulated_outcome"] == "fell" for r in rows)),
+        # recovered (no fall) but still moving at the end of the run; every person was at rest
+        "not_at_rest": int(
+            sum(
+                r["simulated_outcome"] not in ("fell", "diverged") and r["simulated_time_to_rest_s"] == "" for r in rows
+            )
+        ),
     }
 
 

@@ -11,7 +11,11 @@ The cost of one trial is the sum of
   within a few centimetres and the error says nothing);
 * ``w_speed`` × |simulated − measured| peak horizontal CoM speed [m/s];
 * ``w_fall`` if the simulation fell (or diverged) on a trial the person recovered from.
-  The trial table records no falls: every measured trial counts as recovered.
+  The trial table records no falls: every measured trial counts as recovered;
+* ``w_rest`` if the simulation, not fallen, was still moving at the end of the run
+  (its CoM speed never stayed below the rest speed): every person came to rest within
+  the trial. Without it a parameter set that keeps a body stepping to the end of the
+  5 s run paid only for its displacement.
 
 The cost over a set of trials is the **mean** of the trial costs, so that it does not
 grow with the number of trials. The simulation is deterministic: the same parameters and
@@ -67,12 +71,15 @@ class CostWeights:
         w_speed: cost per m/s of peak horizontal CoM speed error [s/m].
         w_fall: penalty for a simulated fall (or divergence) of a trial the person
             recovered from [-]; large, so that no error elsewhere pays for a fall.
+        w_rest: penalty for a simulation that had not come to rest by the end of its run
+            (and did not fall) [-]; every person came to rest within the trial.
     """
 
     w_step: float = 1.0
     w_displacement: float = 1.0
     w_speed: float = 1.0
     w_fall: float = 10.0
+    w_rest: float = 1.0
 
     def __post_init__(self) -> None:
         _check_non_negative(self, "cost weight")
@@ -130,7 +137,8 @@ def simulate_task(task: tuple) -> dict:
 
     Returns a dict with ``outcome`` (``stood``/``stepped``/``fell``/``diverged``),
     ``stepped`` (bool: at least one step), ``displacement`` (final horizontal CoM
-    displacement [m]) and ``peak_speed`` (peak horizontal CoM speed [m/s]). Characters
+    displacement [m]), ``peak_speed`` (peak horizontal CoM speed [m/s]) and ``at_rest``
+    (the CoM speed stayed below the rest speed from some time to the end). Characters
     are compiled once per body and process (the controller sets everything that depends
     on the parameters, foot friction included, on every run).
     """
@@ -153,6 +161,7 @@ def simulate_task(task: tuple) -> dict:
         "stepped": bool(s["n_steps"] > 0),
         "displacement": float(s["final_com_displacement_m"]),
         "peak_speed": float(s["peak_com_speed_m_s"]),
+        "at_rest": s["time_to_rest_s"] is not None,
         # eqs. 14-15 integrated over the run (rectangle rule at the control period)
         "angle_error": float(np.sum((rec.target - rec.angle) ** 2) * dt),  # [rad^2 s]
         "effort": float(np.sum((rec.torque / mgh) ** 2) * dt),  # [s]
@@ -172,6 +181,8 @@ def trial_error(trial: Trial, outcome: dict, weights: CostWeights | None = None)
     cost += w.w_speed * (e if math.isfinite(e) else 0.0)
     if outcome["outcome"] in FAILED_OUTCOMES:
         cost += w.w_fall
+    elif not outcome.get("at_rest", True):
+        cost += w.w_rest
     return float(cost)
 
 

@@ -62,6 +62,13 @@ def _rz(yaw: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
+#: the trailing foot lifts for the closing step once the XCoM is this far inside the
+#: lead foot's sole [m] (a geometric test: the feet's force sensors chatter after a step)
+CLOSING_INSIDE = 0.01
+#: longest weight shift before a closing step [s]; past it the feet stay where they are
+CLOSING_SHIFT_MAX = 1.5
+
+
 def _finite(x: float) -> float:
     """A recorded value: +-inf as +-99."""
     return x if math.isfinite(x) else (99.0 if x > 0 else -99.0)
@@ -174,6 +181,8 @@ class RecoveryController(Controller):
         self.planted_yaw = {s: 0.0 for s in SIDES}
         self.planted_xy: dict[str, np.ndarray] = {}
         self.closed = False  # one closing step per recovery
+        self._shift: str | None = None  # trailing foot of a weight shift before a closing step
+        self._shift_t0 = 0.0
         self.n_steps = 0
         self.step_kinds: list[str] = []
         self.com_start = None
@@ -361,6 +370,14 @@ class RecoveryController(Controller):
         margin = np.array([mf * fx + ms * rx, mf * fy + ms * ry])
         return xi, margin, self.p.w_capture
 
+    def _over_sole(self, com, vel, sole_xy) -> bool:
+        """XCoM (com + v / omega0) inside the sole rectangle at ``sole_xy``, by CLOSING_INSIDE."""
+        fx, fy = -math.sin(self.yaw), math.cos(self.yaw)  # heading_frame: forward, right
+        dx = float(com[0]) + float(vel[0]) / self.omega0 - float(sole_xy[0])
+        dy = float(com[1]) + float(vel[1]) / self.omega0 - float(sole_xy[1])
+        hx, hy = self.foot_half
+        return abs(dx * fy - dy * fx) <= hx - CLOSING_INSIDE and abs(dx * fx + dy * fy) <= hy - CLOSING_INSIDE
+
     def _detour(self, plan: StepPlan, stance_sole: np.ndarray) -> float:
         """Bulge of the swing path [m]: non-zero when the foot crosses the stance foot's
         line, forward or backward on the side where the swing foot already is."""
@@ -420,20 +437,26 @@ class RecoveryController(Controller):
             self.planted_yaw[landed] = self._foot_yaw(d, landed)
             self.planted_xy[landed] = d.xpos[self.foot_body[landed]][:2].copy()
             self.yaw = 0.5 * (self.planted_yaw["r"] + self.planted_yaw["l"])
-        if (
-            self.sm.state == STANDING
-            and self.sm.stepped
-            and not self.closed
-            and bm.ttbos >= p.T
-            and float(np.hypot(*vel[:2])) < 0.05
-        ):
-            gap = float(np.linalg.norm(sole["r"][:2] - sole["l"][:2]))
-            if gap > p.closing_distance * self.H and grounded["r"] and grounded["l"] and self.last_swing:
-                # Closing step: the trailing foot comes up under the body (see _start_step)
-                self.closed = True
-                trail = other(self.last_swing)
+        if self.sm.state != STANDING:
+            self._shift = None  # a new step interrupts a weight shift
+        elif self._shift is not None:
+            trail = self._shift
+            if self._over_sole(com, vel, sole[other(trail)]) and grounded[other(trail)]:
+                # the XCoM is over the lead foot: the trailing foot comes up under the body
+                self._shift = None
                 self.sm.begin(trail)
                 self._start_step(trail, False, t, d, com, vel, sole, closing=True)
+            elif t - self._shift_t0 > CLOSING_SHIFT_MAX:
+                self._shift = None  # the weight never left the trailing foot: stay as we are
+        elif self.sm.stepped and not self.closed and bm.ttbos >= p.T and float(np.hypot(*vel[:2])) < 0.05:
+            gap = float(np.linalg.norm(sole["r"][:2] - sole["l"][:2]))
+            if gap > p.closing_distance * self.H and grounded["r"] and grounded["l"] and self.last_swing:
+                # Closing step (see _start_step), after a weight shift: the pelvis first
+                # carries the CoM over the lead foot (_double_stance), and the trailing foot
+                # lifts only once it is unloaded. Lifting a loaded foot (the closing step of
+                # session 3) tipped a body in a wide stance over toward it.
+                self.closed = True
+                self._shift, self._shift_t0 = other(self.last_swing), t
 
         target = cmd.target
         self._static_targets = False
@@ -635,7 +658,10 @@ class RecoveryController(Controller):
         # where the feet are planted and are recomputed only when a foot moves (1 mm).
         ar, al = d.xpos[self.foot_body["r"]][:2], d.xpos[self.foot_body["l"]][:2]
         mid = 0.5 * (ar + al) + self.com_rel0
-        if self.sm.stepped and self.p.ds_hold < 0.5:
+        if self._shift is not None:
+            # weight shift before a closing step: the CoM over the lead foot
+            mid = (al if self._shift == "r" else ar) + self.com_rel0
+        elif self.sm.stepped and self.p.ds_hold < 0.5:
             # Going beyond the paper: after a step the CoM is not pulled back to the feet's
             # midpoint (which walked the body back over its trailing foot and into a
             # backward step) but held where it is along the line between the feet, at
