@@ -1,0 +1,88 @@
+"""What does a parameter change do to the trial metrics? A quick, fixed check.
+
+    python benchmarks/trial_check.py [--n 120] [--angle 90] [--held-out] [--params FILE]
+                                     [--trials PATH] [--workers 2] [NAME=VALUE ...]
+
+Simulates a stratified sample (``pushrecovery.data.stratified_sample``, seed 5) of the
+trials of the *calibration* subjects (the 10 not held out by the calibration's default
+split, seed 0), or with ``--held-out`` of the 4 held-out subjects, with the shipped
+parameters (or ``--params FILE``) overridden by ``NAME=VALUE`` pairs, and prints the
+validation metrics of that sample: step trigger, displacement of the people who stepped
+(MAE, r), peak-speed MAE, falls, runs not at rest, mean steps, and the calibration's mean
+trial cost. The sample alternates people who stepped and did not, so its accuracy is not
+the accuracy over all trials. Use it on calibration subjects to compare controller
+changes, and keep the held-out subjects for the final check.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from pushrecovery.analysis.validate import run_validation, summarize
+from pushrecovery.calibration.cost import trial_error
+from pushrecovery.data.trials import default_data_dir, load_trials, stratified_sample, subject_split
+from pushrecovery.params import default_params, load_params
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=120, help="trials in the sample")
+    ap.add_argument("--angle", type=float, default=None, help="only this push direction [deg]")
+    ap.add_argument("--held-out", action="store_true", help="sample the held-out subjects instead")
+    ap.add_argument("--params", default=None, help="parameter TOML (default: the shipped set)")
+    ap.add_argument("--trials", default=None, help="trial table folder (default: ../shared/data/push-trials)")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("overrides", nargs="*", help="NAME=VALUE parameter overrides")
+    a = ap.parse_args(argv)
+    params = load_params(a.params) if a.params else default_params()
+    over = {}
+    for item in a.overrides:
+        name, _, value = item.partition("=")
+        over[name] = float(value)
+    params = dataclasses.replace(params, **over)
+    trials = load_trials(Path(a.trials) if a.trials else default_data_dir())
+    held = {t.subject for t in subject_split(trials, 0.3, 0)[1]}  # the calibrate CLI's default split
+    pool = [t for t in trials if (t.subject in held) == a.held_out and (a.angle is None or t.angle == a.angle)]
+    sample = stratified_sample(pool, a.n, 5) if a.n < len(pool) else pool
+    t0 = time.perf_counter()
+    res = run_validation(sample, params, workers=a.workers)
+    wall = time.perf_counter() - t0
+    s = summarize(res, params)
+    rows = [r["row"] for r in res]
+    outcomes = [
+        {
+            "stepped": bool(r["simulated_step"]),
+            "displacement": r["simulated_displacement_m"],
+            "peak_speed": r["simulated_peak_speed_m_s"],
+            "outcome": r["simulated_outcome"],
+            "at_rest": r["simulated_time_to_rest_s"] != "",
+        }
+        for r in rows
+    ]
+    cost = np.mean([trial_error(t, o) for t, o in zip(sample, outcomes, strict=True)])
+    st, fd = s["step_trigger"], s["final_displacement"]
+    both = [r for r in rows if r["measured_step"] and r["simulated_step"]]
+    who = "held-out subjects " + ",".join(sorted(held)) if a.held_out else "calibration subjects"
+    print(f"{' '.join(a.overrides) or '(shipped)'}: {len(rows)} trials of the {who}, {wall:.0f} s")
+    print(
+        f"  step trigger acc {st['accuracy']:.3f} sens {st['sensitivity']:.3f} prec {st['precision']:.3f}"
+        f" | displacement MAE {fd['mae_m']:.3f} m r {fd['corr']:.3f} | peak speed MAE {s['peak_speed']['mae_m_s']:.3f}"
+        f" m/s | falls {s['falls']} not at rest {s['not_at_rest']}"
+        f" | mean steps {np.mean([r['n_steps'] for r in rows]):.2f} | mean trial cost {cost:.3f}"
+    )
+    if both:
+        print(
+            f"  both stepped ({len(both)}): people {np.mean([r['measured_displacement_m'] for r in both]):.3f} m,"
+            f" simulation {np.mean([r['simulated_displacement_m'] for r in both]):.3f} m"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
