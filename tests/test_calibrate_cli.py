@@ -38,12 +38,15 @@ def test_calibrate_cli_tiny(tmp_path):
         "1",
         "--out",
         out,
+        "--weights",
+        "w_rest=0.5",
         "--quiet",
     ]
     rc, _, err = run_cli(argv)
     assert rc == 0, err
     meta = json.loads((out / "calibration.json").read_text())
     assert meta["names"] == ["a_VEL"] and len(meta["history"]) == 1
+    assert meta["weights"]["w_rest"] == 0.5 and meta["weights"]["w_step"] == 1.0
     assert not set(meta["calibration_subjects"]) & set(meta["validation_subjects"])
     p = load_params(out / "params.toml")
     assert p.a_VEL == pytest.approx(meta["values"][0])
@@ -51,6 +54,17 @@ def test_calibrate_cli_tiny(tmp_path):
     # resuming the finished run returns at once with the same result
     rc, _, _ = run_cli(argv)
     assert rc == 0 and json.loads((out / "calibration.json").read_text())["values"] == meta["values"]
+
+
+def test_calibrate_cli_refuses_bad_weights(tmp_path):
+    for arg, msg in (
+        ("w_nope=1", "'w_nope' is not a cost weight"),
+        ("w_rest", "must read NAME=VALUE"),
+        ("w_rest=-1", "w_rest"),
+    ):
+        rc, _, err = run_cli(["calibrate", "--names", "a_VEL", "--weights", arg, "--out", tmp_path / "x"])
+        assert rc == 2 and msg in err, err
+        assert not (tmp_path / "x").exists()
 
 
 def test_calibrate_cli_refuses_unknown_parameter(tmp_path):

@@ -55,6 +55,25 @@ def _parse_bounds(text: str, names: tuple[str, ...]) -> tuple[list[float], list[
     return lo, hi
 
 
+def _parse_weights(text: str, weights):
+    """``name=value,...`` -> a copy of the weights dataclass ``weights`` with those set."""
+    import dataclasses
+
+    fields = [f.name for f in dataclasses.fields(weights)]
+    over = {}
+    for item in filter(None, (x.strip() for x in text.split(","))):
+        name, sep, value = item.partition("=")
+        if not sep:
+            raise PushRecoveryError(f"--weights {item!r}: must read NAME=VALUE, e.g. w_rest=0")
+        if name not in fields:
+            raise PushRecoveryError(f"--weights {item!r}: {name!r} is not a cost weight ({', '.join(fields)})")
+        try:
+            over[name] = float(value)
+        except ValueError:
+            raise PushRecoveryError(f"--weights {item!r}: VALUE must be a number") from None
+    return dataclasses.replace(weights, **over)
+
+
 def _add_body_args(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("body")
     g.add_argument("--height", type=_number, help="standing height [m] (1.40-2.10, default 1.70)")
@@ -174,6 +193,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--bounds",
         help="search ranges that narrow the parameter bounds, e.g. a_PUSH=0.8:1.25,T=0.3:1.0 "
         "(default: the parameter set's own bounds, listed in the README)",
+    )
+    c.add_argument(
+        "--weights",
+        help="cost weights, e.g. w_rest=0,w_step=2 (model stage: w_step, w_displacement, w_speed, w_fall, "
+        "w_rest; joint stage: w_angle, h_angle, w_effort, h_effort, w_fall)",
     )
     c.add_argument("--max-trials", type=int, default=10, help="trials drawn from the calibration subjects (default 10)")
     c.add_argument("--val-fraction", type=float, default=0.3, help="fraction of subjects held out (default 0.3)")
@@ -336,6 +360,8 @@ def _cmd_calibrate(args) -> int:
     }
     names = tuple(n.strip() for n in (args.names or default_names[args.stage]).split(",") if n.strip())
     weights = JointStageWeights() if args.stage == "joint" else CostWeights()
+    if args.weights:
+        weights = _parse_weights(args.weights, weights)
     for n in names:
         check_choice("parameter", n, ModelParams.names())
     angles = {float(a) for a in args.angles.split(",")}
@@ -395,6 +421,7 @@ def _cmd_calibrate(args) -> int:
                 "cost": result.cost,
                 "history": list(result.history),
                 "seed": args.seed,
+                "weights": {k: float(v) for k, v in vars(weights).items()},
                 "trials": [f"{t.subject}/{t.push_name}" for t in chosen],
                 "calibration_subjects": sorted({t.subject for t in cal}),
                 "validation_subjects": sorted({t.subject for t in val}),
