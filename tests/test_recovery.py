@@ -145,7 +145,7 @@ def test_high_pushes_from_behind_are_recovered(character, force):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="measured short of the human range: the defaults end 0.17 / 0.18 / 0.25 m from where "
+    reason="measured short of the human range: the defaults end 0.17 / 0.18 / 0.23 m from where "
     "they stood after 90 / 100 / 120 N (people who stepped: 0.31-1.17 m); see the issue notes",
 )
 @pytest.mark.parametrize("force", [90.0, 100.0, 120.0])
@@ -233,7 +233,9 @@ def test_closing_step_brings_the_feet_back_under_the_body(character, angle):
     shifted onto it, and the body comes to rest without a fall. (Off in the shipped set:
     closing_distance = 0.6, see the README.)"""
     params = dataclasses.replace(default_params(), closing_distance=0.15)
-    r = _run(angle, HIGH, character, params=params)
+    # 8 s: the closing step follows the rest after the recovery steps (at 0 deg: 4.7 s)
+    scen = Scenario(push=PushConfig(angle=angle, **HIGH), sim=SimConfig(duration=8.0), params=params)
+    r = simulate(scen, character=character)
     s = r.summary
     assert "closing" in s["step_kinds"]
     assert s["outcome"] == "stepped" and s["time_to_rest_s"] is not None

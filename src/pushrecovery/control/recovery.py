@@ -69,6 +69,10 @@ CLOSING_INSIDE = 0.01
 CLOSING_SHIFT_MAX = 1.5
 
 
+#: CoM speed [m/s] under which the after-step hold point stops following the CoM
+HOLD_LATCH_SPEED = 0.2
+
+
 def _finite(x: float) -> float:
     """A recorded value: +-inf as +-99."""
     return x if math.isfinite(x) else (99.0 if x > 0 else -99.0)
@@ -191,6 +195,7 @@ class RecoveryController(Controller):
         self._ds_key = None  # cache of the double-stance targets
         self._static_targets = False
         self._ds_pel = None  # the double-stance pelvis target, sliding to the feet's midpoint
+        self._hold: float | None = None  # after a step, once slow: where along the feet's line the CoM stays
         self._bos_key = None  # cache of the support polygon
         self._bos_flags = None
         self._bos = np.zeros((0, 2))
@@ -331,6 +336,7 @@ class RecoveryController(Controller):
                 plan = dataclasses.replace(plan, duration=self.p.T_f)
         self.plan = plan
         self._ds_pel = None
+        self._hold = None
         self.last_swing = side
         if not closing:
             self.closed = False
@@ -469,7 +475,7 @@ class RecoveryController(Controller):
         if state == FALLEN:
             target[:] = 0.0
         elif state == STANDING:
-            self._double_stance(d, target, com)
+            self._double_stance(d, target, com, vel)
             wsum = fz["r"] + fz["l"]
             w = {s: (fz[s] / wsum if wsum > 1e-6 else 0.5) for s in SIDES}
             # double support: the straight legs carry the weight on their knee stops, as
@@ -651,7 +657,7 @@ class RecoveryController(Controller):
         sol = leg_ik(self.geom, rel, _rz(self.planted_yaw[side] - self.yaw), side)
         target[self.leg_idx[side]] = sol.as_array()
 
-    def _double_stance(self, d, target, com) -> None:
+    def _double_stance(self, d, target, com, vel) -> None:
         # The pelvis target slides toward the feet's midpoint (time constant tau_ds) rather
         # than jumping there at touch-down: a jump of 20 cm saturated the ankles, tipped
         # the feet and re-triggered steps. Once it has arrived, the targets depend only on
@@ -671,9 +677,14 @@ class RecoveryController(Controller):
             L = math.hypot(e[0], e[1])
             if L > 1e-6:
                 e = e / L
-                a = float((com[:2] - mid) @ e)
-                lim = (0.5 - self.p.ds_hold) * L
-                mid = mid + min(max(a, -lim), lim) * e
+                lim = 0.5 - self.p.ds_hold
+                if self._hold is not None:
+                    a = self._hold
+                else:
+                    a = min(max(float((com[:2] - mid) @ e) / L, -lim), lim)
+                    if math.hypot(float(vel[0]), float(vel[1])) < HOLD_LATCH_SPEED:
+                        self._hold = a  # slow: the hold stops following the CoM
+                mid = mid + a * L * e
         goal = mid + self.com_off0
         if self._ds_pel is None:
             self._ds_pel = d.xpos[self.pelvis][:2].copy()
