@@ -459,8 +459,9 @@ class RecoveryController(Controller):
             if gap > p.closing_distance * self.H and grounded["r"] and grounded["l"] and self.last_swing:
                 # Closing step (see _start_step), after a weight shift: the pelvis first
                 # carries the CoM over the lead foot (_double_stance), and the trailing foot
-                # lifts only once it is unloaded. Lifting a loaded foot (the closing step of
-                # session 3) tipped a body in a wide stance over toward it.
+                # lifts only once the XCoM is over the lead sole (_over_sole). Lifting a
+                # loaded foot (the closing step of session 3) tipped a body in a wide stance
+                # over toward it.
                 self.closed = True
                 self._shift, self._shift_t0 = other(self.last_swing), t
 
@@ -580,9 +581,9 @@ class RecoveryController(Controller):
         ex = self._extras
         ex["ttbos_s"] = _finite(bm.ttbos)
         # the TtBoS the stepping decision acts on: +inf (99) while the re-step gate holds
-        # (after a step, with the XCoM inside the support) or while settling
-        gated = self.sm.state == STANDING and self.sm.stepped and bm.mos >= p.restep_mos
-        ex["step_ttbos_s"] = 99.0 if (gated or t < self.settle) else ex["ttbos_s"]
+        # (after a step, with the XCoM inside the support); while settling bm.ttbos is +inf
+        gated = self.sm.state == STANDING and self.sm.gate_holds(bm.mos)
+        ex["step_ttbos_s"] = 99.0 if gated else ex["ttbos_s"]
         ex["dtb_m"] = bm.dtb if math.isfinite(bm.dtb) else -99.0
         ex["mos_m"] = bm.mos if math.isfinite(bm.mos) else -99.0
         tgt = self.plan.target if (self.plan is not None and self.traj is not None) else (math.nan, math.nan)

@@ -5,15 +5,14 @@ and the step progress; outputs are the state and, on a transition, which leg swi
 
     S0 standing --TtBoS < T--> S1 / S2 (the leg chosen from where the CoM is heading)
     S1 / S2 --step done, TtBoS < T--> the other leg steps (S2 / S1)
+    S1 / S2 --step done, balanced--> S0
+    any --fall--> FALLEN (absorbing)
 
 Beyond the paper, with ``restep_mos`` finite: every step after the first (a re-step at
 touch-down, or a new step from standing) also needs MoS < restep_mos, the XCoM beyond
 the support (Hof's condition at restep_mos = 0). With T near 1 s TtBoS alone keeps a
 moving body stepping: it is always less than 1 s from the edge of its support, even when
 its ankles and hips will stop it.
-
-    S1 / S2 --step done, balanced--> S0
-    any --fall--> FALLEN (absorbing)
 """
 
 from __future__ import annotations
@@ -75,7 +74,12 @@ class LocomotionStateMachine:
 
         TtBoS below T; after the first step, also MoS below ``restep_mos``.
         """
-        return self.unbalanced(ttbos) and (not self.stepped or mos < self.restep_mos)
+        return self.unbalanced(ttbos) and not self.gate_holds(mos)
+
+    def gate_holds(self, mos: float) -> bool:
+        """The re-step gate holds a step back: a step was taken and MoS is not below
+        ``restep_mos`` (the XCoM is inside the support)."""
+        return self.stepped and not mos < self.restep_mos
 
     def begin(self, side: str) -> None:
         """Enter the swing state of ``side`` (a step the controller starts itself, such
