@@ -30,6 +30,18 @@ from pushrecovery.data.trials import default_data_dir, load_trials, stratified_s
 from pushrecovery.params import default_params, load_params
 
 
+def params_and_trials(a: argparse.Namespace):
+    """The parameter set (``--params`` with the ``NAME=VALUE`` overrides) and the trials
+    (``--trials``) a benchmark's parsed arguments name."""
+    params = load_params(a.params) if a.params else default_params()
+    over = {}
+    for item in a.overrides:
+        name, _, value = item.partition("=")
+        over[name] = float(value)
+    params = dataclasses.replace(params, **over)
+    return params, load_trials(Path(a.trials) if a.trials else default_data_dir())
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=120, help="trials in the sample")
@@ -40,13 +52,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("overrides", nargs="*", help="NAME=VALUE parameter overrides")
     a = ap.parse_args(argv)
-    params = load_params(a.params) if a.params else default_params()
-    over = {}
-    for item in a.overrides:
-        name, _, value = item.partition("=")
-        over[name] = float(value)
-    params = dataclasses.replace(params, **over)
-    trials = load_trials(Path(a.trials) if a.trials else default_data_dir())
+    params, trials = params_and_trials(a)
     held = {t.subject for t in subject_split(trials, 0.3, 0)[1]}  # the calibrate CLI's default split
     pool = [t for t in trials if (t.subject in held) == a.held_out and (a.angle is None or t.angle == a.angle)]
     sample = stratified_sample(pool, a.n, 5) if a.n < len(pool) else pool

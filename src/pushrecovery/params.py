@@ -55,6 +55,7 @@ class ModelParams:
     crossover_speed: float = 0.4
     restep_mos: float = 0.0
     ds_hold: float = 0.25
+    a_hold: float = 300.0
     w_capture: float = 1.0
     capture_margin: float = 0.05
     capture_margin_side: float = 0.2
@@ -152,6 +153,12 @@ BOUNDS: dict[str, Bound] = {
         0.5,
         "-",
         "after a step the CoM is held between the feet, this fraction of their distance from each (ours)",
+    ),
+    "a_hold": Bound(
+        0.0,
+        1500.0,
+        "N/m",
+        "after a step, CoM driving toward the double-stance hold point F = a_hold (m/70 kg) (x_hold - x_CoM) (ours)",
     ),
     "restep_mos": Bound(
         -0.2, 0.3, "m", "after the first step, another needs TtBoS < T and a margin of stability below this (ours)"

@@ -169,6 +169,7 @@ class RecoveryController(Controller):
         self.weight = M * 9.81
         self.k_vel = params.a_VEL * M / 70.0
         self.k_com = params.a_CoM * M / 70.0
+        self.k_hold = params.a_hold * M / 70.0
         mu = stickiness_friction(params.S, character.body.friction)
         for s in SIDES:
             m.geom_friction[self.foot_geom[s], 0] = mu
@@ -195,6 +196,7 @@ class RecoveryController(Controller):
         self._ds_key = None  # cache of the double-stance targets
         self._static_targets = False
         self._ds_pel = None  # the double-stance pelvis target, sliding to the feet's midpoint
+        self._ds_com = None  # the double-stance CoM goal (2,) [m]
         self._hold: float | None = None  # after a step, once slow: where along the feet's line the CoM stays
         self._bos_key = None  # cache of the support polygon
         self._bos_flags = None
@@ -480,9 +482,16 @@ class RecoveryController(Controller):
             wsum = fz["r"] + fz["l"]
             w = {s: (fz[s] / wsum if wsum > 1e-6 else 0.5) for s in SIDES}
             # double support: the straight legs carry the weight on their knee stops, as
-            # in quiet standing; velocity compensation acts through both chains
+            # in quiet standing; velocity compensation acts through both chains, and after
+            # a step CoM driving toward the hold point too (going beyond the paper, whose
+            # eq. 12 acts only while stepping: with the PD targets alone, a body in a wide
+            # or staggered stance crept off its hold point at 2-6 cm/s for seconds, the
+            # ankles' stiffness barely above gravity's toppling stiffness m g / h there)
             f_vel = np.array([-self.k_vel * vel[0], -self.k_vel * vel[1], 0.0])
-            if self.k_vel * math.hypot(vel[0], vel[1]) > 1.0:  # below 1 N: not worth a Jacobian
+            if self.sm.stepped and self._ds_com is not None:
+                f_vel[0] += self.k_hold * (self._ds_com[0] - com[0])
+                f_vel[1] += self.k_hold * (self._ds_com[1] - com[1])
+            if math.hypot(f_vel[0], f_vel[1]) > 1.0:  # below 1 N: not worth a Jacobian
                 jcom = com_jacobian(self.ch.model, d, self._jcom)
                 for s in SIDES:
                     if w[s] > 0:
@@ -686,6 +695,7 @@ class RecoveryController(Controller):
                     if math.hypot(float(vel[0]), float(vel[1])) < HOLD_LATCH_SPEED:
                         self._hold = a  # slow: the hold stops following the CoM
                 mid = mid + a * L * e
+        self._ds_com = mid  # where the CoM is driven after a step (a_hold)
         goal = mid + self.com_off0
         if self._ds_pel is None:
             self._ds_pel = d.xpos[self.pelvis][:2].copy()
