@@ -14,8 +14,10 @@ Each control tick (Fig. 2, right):
    positions (Fig. 6). The angles become PD targets, with stance and swing gain sets.
 5. **Full-body control** — Jacobian-transpose torques summed with the PD torques:
    gravity compensation of the upper body and of the swing leg (eqs. 8-10), the body
-   weight on the stance leg(s), velocity compensation and CoM driving (eqs. 11-12) from
-   the stance foot to the head (:mod:`pushrecovery.control.wholebody`).
+   weight on the stance leg, velocity compensation and CoM driving (eqs. 11-12) from
+   the stance foot to the head (:mod:`pushrecovery.control.wholebody`); in double
+   stance velocity compensation through both legs and, once the character has stepped,
+   CoM driving toward the hold point, F = a_hold (m/70 kg) (x_hold - x_CoM) (ours).
 
 Only joint torques come out; the feet's stickiness S is the shoe-floor friction of the
 contact model, set once per run.
