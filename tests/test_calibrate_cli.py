@@ -115,6 +115,22 @@ def test_calibrate_cli_bounds_narrow_the_search(tmp_path):
     assert 30.0 <= a_vel <= 31.0 and 0.8 <= a_push <= 1.25
 
 
+def test_calibrate_cli_keeps_the_push_physical_unless_told(tmp_path):
+    """Without --bounds the push gain is searched over 0.8-1.25 (a physical push), not its
+    whole range 0.2-3; --bounds widens it. The search ranges are recorded."""
+    if not (DATA / "trials.csv").is_file():
+        pytest.skip(f"the push-trial data ({DATA}) is absent: set PUSHRECOVERY_DATA to its folder")
+    argv = ["calibrate", "--trials", DATA, "--names", "a_PUSH", "--max-trials", "1", "--particles", "3"]
+    argv += ["--iters", "1", "--sim-duration", "2.5", "--angles", "90", "--workers", "1", "--quiet"]
+    for extra, want in (([], [0.8, 1.25]), (["--bounds", "a_PUSH=0.5:2"], [0.5, 2.0])):
+        out = tmp_path / f"cal{len(extra)}"
+        rc, _, err = run_cli([*argv, *extra, "--out", out])
+        assert rc == 0, err
+        meta = json.loads((out / "calibration.json").read_text())
+        assert meta["bounds"] == {"a_PUSH": want}
+        assert want[0] <= meta["values"][0] <= want[1]
+
+
 @pytest.mark.parametrize(
     "bounds,message",
     [

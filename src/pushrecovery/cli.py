@@ -35,11 +35,22 @@ PARAMS_HELP = (
 )
 
 
+#: ``calibrate``'s search ranges where they are narrower than the parameter's own range:
+#: the push stays physical (0.8-1.25 x the measured one, as the recovery issue aims) unless
+#: ``--bounds`` widens it. Left to 0.2-3, CMA-ES at the paper's budget took it to 0.59 and
+#: generalised badly (BENCHMARKS.md, session 5).
+CALIBRATE_DEFAULT_BOUNDS = {"a_PUSH": (0.8, 1.25)}
+
+
 def _parse_bounds(text: str, names: tuple[str, ...]) -> tuple[list[float], list[float]]:
-    """``name=lo:hi,...`` -> (lo, hi) over ``names``; unnamed ones keep their own bounds."""
+    """``name=lo:hi,...`` -> (lo, hi) over ``names``; unnamed ones keep
+    :data:`CALIBRATE_DEFAULT_BOUNDS` or their own range."""
     from pushrecovery.params import bounds_of
 
     lo, hi = (list(map(float, b)) for b in bounds_of(names))
+    for i, n in enumerate(names):
+        if n in CALIBRATE_DEFAULT_BOUNDS:
+            lo[i], hi[i] = CALIBRATE_DEFAULT_BOUNDS[n]
     for item in filter(None, (x.strip() for x in text.split(","))):
         name, sep, rng = item.partition("=")
         a, sep2, b = rng.partition(":")
@@ -191,8 +202,8 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--angles", default="0,45,90,135,180", help="push directions to calibrate on [deg]")
     c.add_argument(
         "--bounds",
-        help="search ranges that narrow the parameter bounds, e.g. a_PUSH=0.8:1.25,T=0.3:1.0 "
-        "(default: the parameter set's own bounds, listed in the README)",
+        help="search ranges within the parameter bounds, e.g. a_PUSH=0.5:2,T=0.3:1.0 "
+        "(default: the parameter set's own bounds, listed in the README, but a_PUSH 0.8:1.25, a physical push)",
     )
     c.add_argument(
         "--weights",
@@ -377,7 +388,7 @@ def _cmd_calibrate(args) -> int:
     if not pool:
         raise PushRecoveryError(f"no calibration trial at angles {sorted(angles)}")
     chosen = stratified_sample(pool, args.max_trials, seed=args.seed)
-    bounds = check_bounds(names, _parse_bounds(args.bounds, names)) if args.bounds else None
+    bounds = check_bounds(names, _parse_bounds(args.bounds or "", names))
     base = params_argument(args.params)
     out = Path(args.out)
     check_writable(out)
@@ -418,6 +429,7 @@ def _cmd_calibrate(args) -> int:
                 "optimizer": args.optimizer,
                 "names": list(result.names),
                 "values": list(result.vector),
+                "bounds": {n: [float(a), float(b)] for n, a, b in zip(names, *bounds, strict=True)},
                 "cost": result.cost,
                 "history": list(result.history),
                 "seed": args.seed,
