@@ -366,7 +366,7 @@ def _cmd_calibrate(args) -> int:
     check_choice("stage", args.stage, ("model", "joint"))
     default_names = {
         "model": "T,a1,a2,b2,T_f,H_s,S,a_VEL,a_CoM,a_PUSH,kp_ankle,kd_ankle,capture_margin,capture_margin_side,"
-        "crossover_speed,restep_mos,ds_hold,w_capture",
+        "crossover_speed,restep_mos,ds_hold,w_capture,a_hold",
         "joint": "kp_hip,kd_hip,kp_knee,kd_knee,kp_ankle,kd_ankle,kp_swing_hip,kp_swing_knee,kp_swing_ankle",
     }
     names = tuple(n.strip() for n in (args.names or default_names[args.stage]).split(",") if n.strip())
