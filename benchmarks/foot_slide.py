@@ -4,7 +4,8 @@
 
 Simulates a stratified sample (``pushrecovery.data.stratified_sample``, seed 5) of the
 high- and medium-intensity trials of the calibration subjects and measures, from the
-recorded foot positions (ankle points, horizontal):
+recorded sole centres (horizontal; a foot rolling onto an edge moves its centre little, one
+sliding or turning about its heel or toe moves it):
 
 * **single stance**: how far the stance foot travels while the other leg swings (the
   foot that carries the body);

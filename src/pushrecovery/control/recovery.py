@@ -198,7 +198,6 @@ class RecoveryController(Controller):
         self._ds_key = None  # cache of the double-stance targets
         self._static_targets = False
         self._ds_pel = None  # the double-stance pelvis target, sliding to the feet's midpoint
-        self._ds_com = None  # the double-stance CoM goal (2,) [m]
         self._hold: float | None = None  # after a step, once slow: where along the feet's line the CoM stays
         self._bos_key = None  # cache of the support polygon
         self._bos_flags = None
@@ -480,7 +479,7 @@ class RecoveryController(Controller):
         if state == FALLEN:
             target[:] = 0.0
         elif state == STANDING:
-            self._double_stance(d, target, com, vel)
+            hold = self._double_stance(d, target, com, vel)
             wsum = fz["r"] + fz["l"]
             w = {s: (fz[s] / wsum if wsum > 1e-6 else 0.5) for s in SIDES}
             # double support: the straight legs carry the weight on their knee stops, as
@@ -490,9 +489,9 @@ class RecoveryController(Controller):
             # or staggered stance crept off its hold point at 2-6 cm/s for seconds, the
             # ankles' stiffness barely above gravity's toppling stiffness m g / h there)
             f_vel = np.array([-self.k_vel * vel[0], -self.k_vel * vel[1], 0.0])
-            if self.sm.stepped and self._ds_com is not None:
-                f_vel[0] += self.k_hold * (self._ds_com[0] - com[0])
-                f_vel[1] += self.k_hold * (self._ds_com[1] - com[1])
+            if self.sm.stepped:
+                f_vel[0] += self.k_hold * (hold[0] - com[0])
+                f_vel[1] += self.k_hold * (hold[1] - com[1])
             if math.hypot(f_vel[0], f_vel[1]) > 1.0:  # below 1 N: not worth a Jacobian
                 jcom = com_jacobian(self.ch.model, d, self._jcom)
                 for s in SIDES:
@@ -669,7 +668,8 @@ class RecoveryController(Controller):
         sol = leg_ik(self.geom, rel, _rz(self.planted_yaw[side] - self.yaw), side)
         target[self.leg_idx[side]] = sol.as_array()
 
-    def _double_stance(self, d, target, com, vel) -> None:
+    def _double_stance(self, d, target, com, vel) -> np.ndarray:
+        """Write the double-stance leg targets; return the CoM goal (2,) [m] they serve."""
         # The pelvis target slides toward the feet's midpoint (time constant tau_ds) rather
         # than jumping there at touch-down: a jump of 20 cm saturated the ankles, tipped
         # the feet and re-triggered steps. Once it has arrived, the targets depend only on
@@ -697,7 +697,6 @@ class RecoveryController(Controller):
                     if math.hypot(float(vel[0]), float(vel[1])) < HOLD_LATCH_SPEED:
                         self._hold = a  # slow: the hold stops following the CoM
                 mid = mid + a * L * e
-        self._ds_com = mid  # where the CoM is driven after a step (a_hold)
         goal = mid + self.com_off0
         if self._ds_pel is None:
             self._ds_pel = d.xpos[self.pelvis][:2].copy()
@@ -706,16 +705,17 @@ class RecoveryController(Controller):
             self._ds_pel = self._ds_pel + gap * min(1.0, self.ctrl_dt / self.tau_ds)
             self._ds_key = None
             self._double_stance_solve(d, self._ds_pel, target)
-            return
+            return mid
         self._ds_pel = goal
         key = np.concatenate([d.xpos[self.foot_body["r"]][:2], d.xpos[self.foot_body["l"]][:2]])
         if self._ds_key is not None and np.abs(key - self._ds_key).max() < 1e-3:
             target[self._ds_idx] = self._ds_target
             self._static_targets = True
-            return
+            return mid
         self._double_stance_solve(d, goal, target)
         self._ds_key = key
         self._ds_target = target[self._ds_idx].copy()
+        return mid
 
     def _double_stance_solve(self, d, pel, target) -> None:
         # one pelvis height for both legs: the lower of the two legs' reach
