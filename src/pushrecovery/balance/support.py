@@ -147,12 +147,28 @@ def balance_measures(
         return BalanceMeasures(-math.inf, -math.inf, -math.inf, x, False)
     e = edges or _edges(polygon)
     c = (cx, cy)
-    is_in = inside(polygon, c, e)
     if speed < 1e-9:
+        is_in = inside(polygon, c, e)
         d = distance_to_boundary(polygon, c, e) * (1.0 if is_in else -1.0)
         return BalanceMeasures(d, math.inf if is_in else -math.inf, d, x, is_in)
+    # inside() and ray_exit() in one pass over the edges (the same arithmetic)
+    dx, dy = vx / speed, vy / speed
+    is_in = True
+    best = None
+    for ax, ay, ex, ey in e:
+        rx, ry = ax - cx, ay - cy
+        if ex * (cy - ay) - ey * (cx - ax) < -1e-12:
+            is_in = False
+            break
+        den = -dx * ey + dy * ex
+        if abs(den) < 1e-15:
+            continue
+        s_ = (-rx * ey + ry * ex) / den
+        t_ = (dx * ry - dy * rx) / den
+        if -1e-12 <= t_ <= 1 + 1e-12 and s_ >= -1e-12:
+            best = s_ if best is None else max(best, s_)
     if is_in:
-        dtb = ray_exit(polygon, c, (vx / speed, vy / speed), e)
+        dtb = best if best is not None else 0.0
     else:
         dtb = -distance_to_boundary(polygon, c, e)
     mos = dtb - speed / omega0

@@ -73,6 +73,13 @@ CLOSING_SHIFT_MAX = 1.5
 
 #: CoM speed [m/s] under which the after-step hold point stops following the CoM
 HOLD_LATCH_SPEED = 0.2
+#: bulge of a swing path that crosses the stance foot's line, in foot lengths (see _detour)
+DETOUR = 0.8
+
+
+def _max_abs_diff(a: list[float], b: list[float]) -> float:
+    """max |a_i - b_i| of two short float lists (plain floats: numpy costs more here)."""
+    return max(abs(x - y) for x, y in zip(a, b, strict=True))
 
 
 def _finite(x: float) -> float:
@@ -243,13 +250,14 @@ class RecoveryController(Controller):
 
     def _support(self, d, grounded) -> np.ndarray:
         """Convex hull of the grounded soles' corners (cached while the feet are still)."""
-        key = d.sensordata[self._bos_key_idx]  # soles' centres and forward axes, (x, y) each
+        key = d.sensordata[self._bos_key_idx].tolist()  # soles' centres and forward axes, (x, y) each
         flags = (grounded["r"], grounded["l"])
         for k, g in enumerate(flags):
             if not g:  # a foot in the air does not change the support
-                key[k * 2 : k * 2 + 2] = 0.0
-                key[4 + k * 2 : 6 + k * 2] = 0.0
-        if self._bos_key is not None and flags == self._bos_flags and np.abs(key - self._bos_key).max() < 2e-4:
+                key[k * 2 : k * 2 + 2] = (0.0, 0.0)
+                key[4 + k * 2 : 6 + k * 2] = (0.0, 0.0)
+        old = self._bos_key
+        if old is not None and flags == self._bos_flags and _max_abs_diff(key, old) < 2e-4:
             return self._bos
         self._bos_flags = flags
         pts = []
@@ -396,7 +404,7 @@ class RecoveryController(Controller):
         if r0 * r1 > 0 and not plan.crossover:
             return 0.0
         f0 = float((plan.start - stance_sole[:2]) @ fwd)
-        return (1.0 if f0 >= -0.02 else -1.0) * 0.8 * self.foot_length
+        return (1.0 if f0 >= -0.02 else -1.0) * DETOUR * self.foot_length
 
     # -- the tick ----------------------------------------------------------------------
     def control(self, d, t: float) -> Command:
@@ -701,14 +709,15 @@ class RecoveryController(Controller):
         if self._ds_pel is None:
             self._ds_pel = d.xpos[self.pelvis][:2].copy()
         gap = goal - self._ds_pel
-        if float(np.abs(gap).max()) > 1e-3:
+        if abs(float(gap[0])) > 1e-3 or abs(float(gap[1])) > 1e-3:
             self._ds_pel = self._ds_pel + gap * min(1.0, self.ctrl_dt / self.tau_ds)
             self._ds_key = None
             self._double_stance_solve(d, self._ds_pel, target)
             return mid
         self._ds_pel = goal
-        key = np.concatenate([d.xpos[self.foot_body["r"]][:2], d.xpos[self.foot_body["l"]][:2]])
-        if self._ds_key is not None and np.abs(key - self._ds_key).max() < 1e-3:
+        key = [*d.xpos[self.foot_body["r"]][:2].tolist(), *d.xpos[self.foot_body["l"]][:2].tolist()]
+        old = self._ds_key
+        if old is not None and _max_abs_diff(key, old) < 1e-3:
             target[self._ds_idx] = self._ds_target
             self._static_targets = True
             return mid

@@ -135,11 +135,12 @@ class Simulation:
                 ex = controller.extras()
                 if extras_names is None:
                     extras_names = list(ex)
-                    for a in extras_names:
-                        rec.extras[a] = np.full(n_ticks, np.nan)
+                    # one row per tick; the named series are its columns (views)
+                    extras_rows = np.full((n_ticks, len(extras_names)), np.nan)
+                    for j, a in enumerate(extras_names):
+                        rec.extras[a] = extras_rows[:, j]
                     ttbos = rec.extras.get("step_ttbos_s", rec.extras.get("ttbos_s"))
-                for a in extras_names:
-                    rec.extras[a][k] = ex[a]
+                extras_rows[k] = [ex[a] for a in extras_names]
             if cmd.kp is not None:
                 set_actuator_gains(m, cmd.kp, cmd.kd)
                 pd = PDControl(cmd.kp, cmd.kd)

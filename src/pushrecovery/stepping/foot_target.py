@@ -55,6 +55,10 @@ def heading_frame(yaw: float) -> tuple[np.ndarray, np.ndarray]:
     return fwd, right
 
 
+#: a crossover lands at least this many foot lengths ahead of the stance foot
+CROSSOVER_AHEAD = 1.1
+
+
 def plan_step(
     side: str,
     swing_foot: np.ndarray,
@@ -103,10 +107,10 @@ def plan_step(
     sign = 1.0 if side == "r" else -1.0  # the swing foot's own side
     f = max(-0.45 * height, min(0.6 * height, f))
     if crossover:
-        # lands on the far side of the stance foot, 1.1 foot length ahead of it, so the
+        # lands on the far side of the stance foot, CROSSOVER_AHEAD foot lengths ahead, so the
         # shanks pass in front of each other instead of colliding
         r = -sign * max(0.6 * hip_width, min(0.4 * height, -sign * r))
-        f = max(f, 1.1 * foot_length)
+        f = max(f, CROSSOVER_AHEAD * foot_length)
     else:
         r = sign * max(hip_width, min(0.4 * height, sign * r))
     target = stance_foot + f * fwd + r * right
