@@ -428,3 +428,38 @@ def test_no_video(tmp_path):
     assert "video.mp4" not in names
     assert {"summary.json", "trajectory.csv", "model.xml", "plot.png"} <= names
     assert not list(target.glob("*.mp4"))
+
+
+# --------------------------------------------------------------------------- variability
+
+
+@pytest.mark.parametrize(
+    ("flags", "fragments"),
+    [
+        (["--velocity-noise", "-0.1"], ("velocity noise = -0.1", "between 0 and 1")),
+        (["--torque-noise", "nan"], ("torque noise", "finite number")),
+        (["--seed", "-3", "--torque-noise", "0.05"], ("seed = -3", "integer >= 0")),
+        (["--noise-time", "0", "--torque-noise", "0.05"], ("noise correlation time = 0", "greater than 0")),
+    ],
+)
+def test_bad_noise_is_refused(tmp_path, out, flags, fragments):
+    assert_user_error(tmp_path, sim_args(out, *FAST, *flags), *fragments)
+
+
+def test_sweep_repeats_need_noise(tmp_path):
+    argv = ["sweep", "--forces", "40", "--durations", "0.2", "--repeats", "3", "--out", tmp_path / "m"]
+    assert_user_error(tmp_path, argv, "repeats = 3 without noise")
+
+
+def test_simulate_with_noise_records_its_seed(tmp_path):
+    target = tmp_path / "run"
+    rc, _, err = run_cli(sim_args(target, *FAST, "--seed", "5", "--torque-noise", "0.05", "--no-video", "--quiet"))
+    assert rc == 0, err
+    inputs = json.loads((target / "summary.json").read_text())["inputs"]
+    assert inputs["variability"] == {
+        "seed": 5,
+        "velocity_noise": 0.0,
+        "position_noise": 0.0,
+        "torque_noise": 0.05,
+        "noise_time": 0.1,
+    }

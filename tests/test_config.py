@@ -65,7 +65,7 @@ def test_unknown_top_level_table(tmp_path):
         ["simulate", "--config", cfg, "--out", tmp_path / "out"],
         "unknown key 'bogus'",
         str(cfg),
-        "known keys are body, push, sim, physics, output, params, controller",
+        "known keys are body, push, sim, physics, output, params, variability, controller",
     )
 
 

@@ -6,9 +6,17 @@ import csv
 
 import pytest
 
-from pushrecovery.analysis.sweep import SweepSpec, parse_range, plot_balance_map, read_sweep, run_sweep
+from pushrecovery.analysis.sweep import (
+    SweepSpec,
+    outcome_probabilities,
+    parse_range,
+    plot_balance_map,
+    read_sweep,
+    run_sweep,
+)
 from pushrecovery.cli import main
 from pushrecovery.errors import PushRecoveryError
+from pushrecovery.sim.variability import Variability
 
 
 def test_parse_range():
@@ -37,7 +45,7 @@ def test_sweep_runs_in_parallel_and_resumes(tmp_path):
     # interrupt: keep the header and the first row, mark that row so a recomputation shows
     lines = (out / "sweep.csv").read_text().splitlines()
     first = lines[1].split(",")
-    first[7] = "999"  # peak_com_speed_m_s
+    first[lines[0].split(",").index("peak_com_speed_m_s")] = "999"
     (out / "sweep.csv").write_text("\n".join([lines[0], ",".join(first)]) + "\n")
     run_sweep(SPEC, out, workers=1, progress=False)
     rows = _rows(out / "sweep.csv")
@@ -65,3 +73,31 @@ def test_cli_sweep(tmp_path, capsys):
     rc = main(["sweep", "--forces", "40:0:10", "--durations", "0.2", "--out", str(tmp_path / "x")])
     assert rc == 2
     assert "is not a range" in capsys.readouterr().err
+
+
+def test_repeats_with_noise_give_outcome_probabilities_and_resume_per_seed(tmp_path):
+    """The low-intensity median push (no step without noise) with perceived-velocity noise:
+    each seed is a run of its own, reproducible, resumed without recomputation."""
+    spec = SweepSpec(
+        forces=(58.0,), durations=(0.58,), variability=Variability(seed=10, velocity_noise=0.03), repeats=4
+    )
+    out = tmp_path / "noisy"
+    run_sweep(spec, out, workers=2, progress=False)
+    rows = _rows(out / "sweep.csv")
+    assert sorted(int(r["seed"]) for r in rows) == [10, 11, 12, 13]
+    p = outcome_probabilities(read_sweep(out / "sweep.csv"))[(58.0, 0.58)]
+    assert p["n"] == 4 and sum(p[o] for o in ("stood", "stepped", "fell", "diverged")) == pytest.approx(1.0)
+    lines = (out / "sweep.csv").read_text().splitlines()
+    (out / "sweep.csv").write_text("\n".join(lines[:3]) + "\n")  # two runs lost
+    run_sweep(spec, out, workers=1, progress=False)
+    again = {r["seed"]: r for r in _rows(out / "sweep.csv")}
+    assert len(again) == 4 and all(again[r["seed"]] == r for r in rows)
+    plot_balance_map(out / "sweep.csv", out / "map.png")
+    assert (out / "map.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_repeats_without_noise_are_refused():
+    with pytest.raises(PushRecoveryError, match="without noise would repeat identical runs"):
+        SweepSpec(forces=(0.0,), durations=(0.2,), repeats=3)
+    with pytest.raises(PushRecoveryError, match="repeats = 0"):
+        SweepSpec(forces=(0.0,), durations=(0.2,), repeats=0)

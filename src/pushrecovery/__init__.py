@@ -39,6 +39,7 @@ from pushrecovery.errors import PushRecoveryError  # noqa: E402
 from pushrecovery.io.config_file import OutputConfig  # noqa: E402
 from pushrecovery.push.push import PushConfig  # noqa: E402
 from pushrecovery.sim.config import SimConfig  # noqa: E402
+from pushrecovery.sim.variability import Variability  # noqa: E402
 
 __all__ = [
     "BodyConfig",
@@ -49,6 +50,7 @@ __all__ = [
     "Result",
     "Scenario",
     "SimConfig",
+    "Variability",
     "__version__",
     "load_scenario",
     "simulate",

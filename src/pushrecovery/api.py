@@ -27,6 +27,7 @@ from pushrecovery.sim.config import SimConfig
 from pushrecovery.sim.recording import Recording
 from pushrecovery.sim.simulation import RunEvents, Simulation
 from pushrecovery.sim.summary import summarize
+from pushrecovery.sim.variability import Variability
 
 CONTROLLERS = ("recovery", "standing")
 
@@ -41,6 +42,7 @@ class Scenario:
     physics: PhysicsConfig = field(default_factory=PhysicsConfig)
     controller: str = "recovery"
     params: ModelParams = field(default_factory=default_params)
+    variability: Variability = field(default_factory=Variability)
 
     def __post_init__(self) -> None:
         check_choice("controller", self.controller, CONTROLLERS)
@@ -54,6 +56,7 @@ class Scenario:
             "physics": asdict(self.physics),
             "controller": self.controller,
             "params": asdict(self.params),
+            "variability": asdict(self.variability),
         }
 
 
@@ -64,6 +67,7 @@ _SECTIONS = {
     "physics": PhysicsConfig,
     "output": OutputConfig,
     "params": ModelParams,
+    "variability": Variability,
 }
 
 
@@ -102,7 +106,9 @@ def load_scenario(path: str | Path | None = None, overrides: dict[str, dict[str,
     controller = data.get("controller", "recovery")
     if not isinstance(controller, str):
         raise PushRecoveryError(f"controller{where_file} must be a string, got {controller!r}")
-    scenario = Scenario(objs["body"], objs.get("push"), objs["sim"], objs["physics"], controller, objs["params"])
+    scenario = Scenario(
+        objs["body"], objs.get("push"), objs["sim"], objs["physics"], controller, objs["params"], objs["variability"]
+    )
     return scenario, objs["output"]
 
 
@@ -138,7 +144,7 @@ def simulate(scenario: Scenario | None = None, character: Character | None = Non
     scenario = scenario or Scenario()
     ch = character or make_character(scenario.body, scenario.physics)
     push = resolve_push(scenario.push, ch, gain=scenario.params.a_PUSH) if scenario.push is not None else None
-    sim = Simulation(ch, make_controller(scenario, ch), push, scenario.sim)
+    sim = Simulation(ch, make_controller(scenario, ch), push, scenario.sim, scenario.variability)
     rec, events = sim.run()
     summary = summarize(rec, events, push, scenario.sim.rest_speed)
     summary["inputs"] = scenario.as_dict()

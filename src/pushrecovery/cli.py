@@ -132,6 +132,36 @@ def _add_sim_args(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _add_variability_args(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("variability (sensory and motor noise; default off: deterministic)")
+    g.add_argument("--seed", type=int, help="seed of the noise (default 0)")
+    g.add_argument(
+        "--velocity-noise",
+        dest="velocity_noise",
+        type=_number,
+        help="std of the perceived CoM velocity's error per axis [m/s], e.g. 0.01",
+    )
+    g.add_argument(
+        "--position-noise",
+        dest="position_noise",
+        type=_number,
+        help="std of the perceived CoM position's error per axis [m]",
+    )
+    g.add_argument(
+        "--torque-noise",
+        dest="torque_noise",
+        type=_number,
+        help="signal-dependent motor noise: std as a fraction of each joint torque, e.g. 0.05",
+    )
+    g.add_argument(
+        "--noise-time", dest="noise_time", type=_number, help="correlation time of the noise [s] (default 0.1)"
+    )
+
+
+def _variability_overrides(args) -> dict:
+    return {k: getattr(args, k) for k in ("seed", "velocity_noise", "position_noise", "torque_noise", "noise_time")}
+
+
 def build_parser() -> argparse.ArgumentParser:
     from pushrecovery import __version__
 
@@ -145,6 +175,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_push_args(s)
     _add_sim_args(s)
     s.add_argument("--params", help="parameter TOML file ([params] table), over the config's [params]")
+    _add_variability_args(s)
     s.add_argument("--out", required=True, help="output folder")
     s.add_argument("--no-video", dest="video", action="store_const", const=False, help="skip the MP4")
     s.add_argument("--no-plots", dest="plots", action="store_const", const=False, help="skip the PNG")
@@ -161,6 +192,10 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--params", help=PARAMS_HELP)
     w.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="worker processes (default: all cores)")
     w.add_argument("--out", required=True, help="output folder (sweep.csv, sweep.json, balance_map.png)")
+    w.add_argument(
+        "--repeats", type=int, default=1, help="runs per cell, seeds seed, seed+1, ... (needs noise; default 1)"
+    )
+    _add_variability_args(w)
     w.add_argument("--quiet", action="store_true", help="no progress bar")
 
     v = sub.add_parser(
@@ -255,6 +290,7 @@ def _cmd_simulate(args) -> int:
         "sim": {"duration": args.sim_duration, "control_period": args.control_period},
         "physics": {"timestep": args.timestep},
         "output": {"video": args.video, "plots": args.plots, "fps": args.fps},
+        "variability": _variability_overrides(args),
     }
     scenario, output = load_scenario(args.config, overrides)
     if args.params:
@@ -277,6 +313,7 @@ def _cmd_sweep(args) -> int:
     from pushrecovery.body.model import BodyConfig
     from pushrecovery.errors import check_choice
     from pushrecovery.push.profile import PROFILES
+    from pushrecovery.sim.variability import Variability
 
     check_choice("profile", args.profile, PROFILES[:4])
     body = BodyConfig(height=args.height, mass=args.mass)
@@ -288,6 +325,8 @@ def _cmd_sweep(args) -> int:
         profile=args.profile,
         body=body,
         params=params,
+        variability=Variability(**{k: v for k, v in _variability_overrides(args).items() if v is not None}),
+        repeats=args.repeats,
     )
     out = Path(args.out)
     import time
@@ -299,7 +338,7 @@ def _cmd_sweep(args) -> int:
     plot_balance_map(csv_path, out / "balance_map.png", title)
     if not args.quiet:
         print(
-            f"{len(spec.cells())} pushes, {wall:.1f} s with {args.workers} worker(s); wrote {csv_path} and "
+            f"{len(spec.cells())} runs, {wall:.1f} s with {args.workers} worker(s); wrote {csv_path} and "
             f"{out / 'balance_map.png'}"
         )
     return 0

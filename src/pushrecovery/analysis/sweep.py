@@ -29,10 +29,12 @@ import numpy as np
 from pushrecovery.body.model import BodyConfig
 from pushrecovery.errors import PushRecoveryError, check_range
 from pushrecovery.params import ModelParams
+from pushrecovery.sim.variability import Variability
 
 COLUMNS = (
     "force_N",
     "duration_s",
+    "seed",
     "angle_deg",
     "impulse_Ns",
     "outcome",
@@ -77,8 +79,17 @@ class SweepSpec:
     params: ModelParams = field(default_factory=ModelParams)
     start: float = 1.0  # push onset [s]
     settle_after: float = 3.0  # simulated time after the push ends [s]
+    variability: Variability = field(default_factory=Variability)  # noise; repeat r uses seed + r
+    repeats: int = 1  # runs per cell (with noise: the outcome's probabilities)
 
     def __post_init__(self) -> None:
+        if isinstance(self.repeats, bool) or not isinstance(self.repeats, int) or not 1 <= self.repeats <= 10000:
+            raise PushRecoveryError(f"repeats = {self.repeats!r}: must be an integer from 1 to 10000")
+        if self.repeats > 1 and not self.variability.active:
+            raise PushRecoveryError(
+                f"repeats = {self.repeats} without noise would repeat identical runs: "
+                "give --velocity-noise, --position-noise or --torque-noise"
+            )
         for f in self.forces:
             check_range("sweep force", f, 0.0, 5000.0, unit="N")
         for d in self.durations:
@@ -86,8 +97,10 @@ class SweepSpec:
         if not self.forces or not self.durations:
             raise PushRecoveryError("a sweep needs at least one force and one duration")
 
-    def cells(self) -> list[tuple[float, float]]:
-        return [(f, d) for d in self.durations for f in self.forces]
+    def cells(self) -> list[tuple[float, float, int]]:
+        """(force, duration, seed) of every run."""
+        s0 = self.variability.seed
+        return [(f, d, s0 + r) for d in self.durations for f in self.forces for r in range(self.repeats)]
 
     def as_dict(self) -> dict:
         return {
@@ -99,14 +112,16 @@ class SweepSpec:
             "params": dataclasses.asdict(self.params),
             "start": self.start,
             "settle_after": self.settle_after,
+            "variability": dataclasses.asdict(self.variability),
+            "repeats": self.repeats,
         }
 
 
 _WORKER_CHARACTER = {}
 
 
-def _run_cell(spec: SweepSpec, force: float, duration: float) -> dict:
-    """Simulate one cell (in a worker; the character is built once per worker)."""
+def _run_cell(spec: SweepSpec, force: float, duration: float, seed: int) -> dict:
+    """Simulate one run of a cell (in a worker; the character is built once per worker)."""
     from pushrecovery.api import Scenario, simulate
     from pushrecovery.body.character import make_character
     from pushrecovery.push.push import PushConfig
@@ -120,11 +135,13 @@ def _run_cell(spec: SweepSpec, force: float, duration: float) -> dict:
     # fall ends a cell's run; neither changes its outcome, steps or final displacement
     sim = SimConfig(duration=max(5.0, spec.start + duration + spec.settle_after), stop_after_rest=1.0, after_fall=0.5)
     push = PushConfig(force=force, duration=duration, angle=spec.angle, profile=spec.profile, start=spec.start)
-    r = simulate(Scenario(body=spec.body, push=push, sim=sim, params=spec.params), character=ch)
+    noise = dataclasses.replace(spec.variability, seed=seed)
+    r = simulate(Scenario(body=spec.body, push=push, sim=sim, params=spec.params, variability=noise), character=ch)
     s = r.summary
     return {
         "force_N": force,
         "duration_s": duration,
+        "seed": seed,
         "angle_deg": spec.angle,
         "impulse_Ns": s["push_impulse_applied_Ns"],
         "outcome": s["outcome"],
@@ -137,14 +154,14 @@ def _run_cell(spec: SweepSpec, force: float, duration: float) -> dict:
     }
 
 
-def _read_done(csv_path: Path) -> dict[tuple[float, float], dict]:
+def _read_done(csv_path: Path) -> dict[tuple[float, float, int], dict]:
     done = {}
     if not csv_path.exists():
         return done
     with csv_path.open(newline="") as fh:
         for row in csv.DictReader(fh):
             try:
-                done[(float(row["force_N"]), float(row["duration_s"]))] = row
+                done[(float(row["force_N"]), float(row["duration_s"]), int(row["seed"]))] = row
             except (KeyError, ValueError):
                 raise PushRecoveryError(f"{csv_path}: malformed row {row!r}; remove the file to start over") from None
     return done
@@ -190,17 +207,17 @@ def run_sweep(spec: SweepSpec, out: Path, workers: int = 1, progress: bool = Tru
     return csv_path
 
 
-def _map(spec: SweepSpec, cells: list[tuple[float, float]], workers: int) -> Iterable[dict]:
+def _map(spec: SweepSpec, cells: list[tuple[float, float, int]], workers: int) -> Iterable[dict]:
     if workers == 1 or len(cells) <= 1:
-        for f, d in cells:
-            yield _run_cell(spec, f, d)
+        for f, d, seed in cells:
+            yield _run_cell(spec, f, d, seed)
         return
     # fork keeps start-up cheap; each worker builds its character on its first cell
     import multiprocessing as mp
 
     ctx = mp.get_context("fork") if os.name == "posix" else mp.get_context()
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
-        futs = [ex.submit(_run_cell, spec, f, d) for f, d in cells]
+        futs = [ex.submit(_run_cell, spec, f, d, seed) for f, d, seed in cells]
         from concurrent.futures import as_completed
 
         for fut in as_completed(futs):
@@ -218,8 +235,22 @@ def read_sweep(csv_path: Path) -> list[dict]:
 OUTCOME_COLORS = {"stood": "#4caf50", "stepped": "#ffb300", "fell": "#e53935", "diverged": "#212121"}
 
 
+def outcome_probabilities(rows: list[dict]) -> dict[tuple[float, float], dict[str, float]]:
+    """Per (force, duration) cell: the fraction of its runs with each outcome, and ``n``."""
+    cells: dict[tuple[float, float], list[str]] = {}
+    for r in rows:
+        cells.setdefault((r["force_N"], r["duration_s"]), []).append(r["outcome"])
+    return {
+        k: {**{o: v.count(o) / len(v) for o in OUTCOME_COLORS}, "n": float(len(v))} for k, v in sorted(cells.items())
+    }
+
+
 def plot_balance_map(csv_path: Path, png: Path, title: str = "") -> None:
-    """Heatmap of outcomes over force x duration, cells labelled with the step count."""
+    """Heatmap of outcomes over force x duration, cells labelled with the step count.
+
+    With several runs per cell (noise, ``repeats``): the probability of a fall as the
+    colour, and in each cell the percentages of runs that stepped / fell.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -230,6 +261,10 @@ def plot_balance_map(csv_path: Path, png: Path, title: str = "") -> None:
     rows = read_sweep(csv_path)
     forces = sorted({r["force_N"] for r in rows})
     durs = sorted({r["duration_s"] for r in rows})
+    probs = outcome_probabilities(rows)
+    if any(p["n"] > 1 for p in probs.values()):
+        _plot_probability_map(probs, forces, durs, png, title)
+        return
     order = list(OUTCOME_COLORS)
     grid = np.full((len(durs), len(forces)), np.nan)
     steps = np.zeros_like(grid)
@@ -262,5 +297,26 @@ def plot_balance_map(csv_path: Path, png: Path, title: str = "") -> None:
         title="outcome (n steps)",
     )
     ax.set_title(title, fontsize=9)
+    fig.savefig(png, dpi=120)
+    plt.close(fig)
+
+
+def _plot_probability_map(probs: dict, forces: list, durs: list, png: Path, title: str) -> None:
+    import matplotlib.pyplot as plt
+
+    fall = np.full((len(durs), len(forces)), np.nan)
+    fig, ax = plt.subplots(figsize=(1.6 + 0.6 * len(forces), 1.2 + 0.45 * len(durs)), constrained_layout=True)
+    for (f, d), p in probs.items():
+        i, j = durs.index(d), forces.index(f)
+        fall[i, j] = p["fell"] + p["diverged"]
+        ax.text(j, i, f"{100 * p['stepped']:.0f}/{100 * fall[i, j]:.0f}", ha="center", va="center", fontsize=6)
+    im = ax.imshow(fall, origin="lower", cmap="Reds", vmin=0.0, vmax=1.0, aspect="auto")
+    fig.colorbar(im, ax=ax, label="probability of a fall")
+    ax.set_xticks(range(len(forces)), [f"{f:g}" for f in forces], rotation=90, fontsize=8)
+    ax.set_yticks(range(len(durs)), [f"{d:g}" for d in durs], fontsize=8)
+    ax.set_xlabel("peak push force [N]")
+    ax.set_ylabel("push duration [s]")
+    n = int(max(p["n"] for p in probs.values()))
+    ax.set_title(f"{title}\n% of {n} runs per cell that stepped and recovered / fell", fontsize=9)
     fig.savefig(png, dpi=120)
     plt.close(fig)

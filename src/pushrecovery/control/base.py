@@ -33,7 +33,15 @@ class Command:
 
 
 class Controller:
-    """Base class: ``reset`` once per run, then ``control`` once per tick."""
+    """Base class: ``reset`` once per run, then ``control`` once per tick.
+
+    ``perceives_com``: whether the controller estimates the CoM state, so that a run's
+    sensory noise (:mod:`pushrecovery.sim.variability`) can act on it; the simulation
+    then sets ``perception`` (an object with ``apply(com, vel)``) before the run.
+    """
+
+    perceives_com = False
+    perception = None
 
     def reset(self, data) -> None:  # pragma: no cover - default does nothing
         """Prepare for a run starting from ``data``."""

@@ -108,10 +108,15 @@ def stickiness_friction(S: float, base: float) -> float:
 class RecoveryController(Controller):
     """Stand, step and recover (paper §4-5) with the parameters ``params``.
 
+    The CoM state it reads can carry sensory noise (``perception``, set by the
+    simulation from the run's :class:`~pushrecovery.sim.variability.Variability`).
+
     Args:
         character: the built character; its foot friction is set from ``params.S``.
         params: the model parameters.
     """
+
+    perceives_com = True
 
     def __init__(self, character: Character, params: ModelParams, settle: float = 0.5, control_period: float = 0.005):
         self.ch = character
@@ -419,6 +424,10 @@ class RecoveryController(Controller):
             self.com_rel0 = com[:2] - ankles  # CoM relative to the ankles' midpoint
             self.planted_yaw = {s: self._foot_yaw(d, s) for s in SIDES}
             self.yaw = 0.5 * (self.planted_yaw["r"] + self.planted_yaw["l"])
+        if self.perception is not None:
+            # from here on the CoM state as perceived (sensory noise); the standing
+            # posture above is the body's own
+            self.perception.apply(com, vel)
         poly = self._support(d, grounded)
         bm = balance_measures(poly, com, vel, self.omega0, self._bos_edges)
         fallen = com[2] < 0.75 * self.ch.com_height

@@ -32,6 +32,7 @@ from pushrecovery.control.pd import PDControl, actuator_gains, set_actuator_gain
 from pushrecovery.push.push import Push, apply_push
 from pushrecovery.sim.config import SimConfig, substeps
 from pushrecovery.sim.recording import Recording
+from pushrecovery.sim.variability import MotorNoise, PerceptionNoise, Variability
 
 #: smallest time to the support's boundary [s] of a rest that counts for
 #: ``SimConfig.stop_after_rest``: the TtBoS the controller's stepping decision acts on
@@ -61,13 +62,29 @@ class Simulation:
         controller: gives a :class:`~pushrecovery.control.base.Command` each tick.
         push: the push, or None for quiet standing.
         config: loop options.
+        variability: sensory and motor noise of the run (None or all zero: deterministic).
     """
 
-    def __init__(self, character: Character, controller: Controller, push: Push | None, config: SimConfig):
+    def __init__(
+        self,
+        character: Character,
+        controller: Controller,
+        push: Push | None,
+        config: SimConfig,
+        variability: Variability | None = None,
+    ):
         self.character = character
         self.controller = controller
         self.push = push
         self.config = config
+        self.variability = variability if variability is not None and variability.active else None
+        if self.variability is not None and self.variability.senses and not getattr(controller, "perceives_com", False):
+            from pushrecovery.errors import PushRecoveryError
+
+            raise PushRecoveryError(
+                f"velocity / position noise needs a controller that estimates the CoM state (recovery), "
+                f"not {type(controller).__name__}"
+            )
         self.n_sub = substeps(config.control_period, character.physics.timestep)
         from pushrecovery.errors import PushRecoveryError
 
@@ -96,6 +113,16 @@ class Simulation:
         rec = Recording.allocate(n_ticks, m.nq, m.nv, m.nsensordata)
         pd = PDControl(*actuator_gains(m))
         self.controller.reset(d)
+        motor = None
+        if self.variability is not None:
+            rng = np.random.default_rng(self.variability.seed)
+            self.controller.perception = (
+                PerceptionNoise(rng, self.variability, cfg.control_period) if self.variability.senses else None
+            )
+            if self.variability.torque_noise > 0.0:
+                motor = MotorNoise(rng, self.variability, m.nu, cfg.control_period)
+        elif getattr(self.controller, "perceives_com", False):
+            self.controller.perception = None  # no noise left over from an earlier run
         events = RunEvents()
         sensors = SensorMap.of(m)
         ground = sensors.has_ground
@@ -144,7 +171,10 @@ class Simulation:
             if cmd.kp is not None:
                 set_actuator_gains(m, cmd.kp, cmd.kd)
                 pd = PDControl(cmd.kp, cmd.kd)
-            pd.write(d.ctrl, cmd.target, cmd.target_vel, cmd.tau_ff)
+            if motor is None:
+                pd.write(d.ctrl, cmd.target, cmd.target_vel, cmd.tau_ff)
+            else:  # signal-dependent noise on the last torques, through the actuators
+                pd.write(d.ctrl, cmd.target, cmd.target_vel, cmd.tau_ff + motor.torques(d.actuator_force))
             if push is not None:
                 if push.start - tc < t < push.end:
                     f = apply_push(push, d, t, t + tc, push_force[k])
