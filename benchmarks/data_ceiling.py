@@ -52,7 +52,7 @@ def _logistic(X: np.ndarray, y: np.ndarray):
         return float(np.sum(np.logaddexp(0.0, z) - y * z) + 0.5 * np.sum(w[1:] ** 2))
 
     w = minimize(nll, np.zeros(Z.shape[1]), method="BFGS").x
-    return lambda Xb: (np.c_[np.ones(len(Xb)), (Xb - mu) / sd] @ w) > 0.0
+    return lambda Xb: 1.0 / (1.0 + np.exp(-(np.c_[np.ones(len(Xb)), (Xb - mu) / sd] @ w)))  # P(step)
 
 
 def main() -> None:
@@ -79,7 +79,7 @@ def main() -> None:
 
     in_sample = {}
     loso_th = np.zeros(len(trials), bool)
-    loso_lr = np.zeros(len(trials), bool)
+    loso_p = np.zeros(len(trials))
     for an in angles:
         m = ang == an
         th = _threshold_rule(dv[m], y[m])
@@ -88,7 +88,7 @@ def main() -> None:
             fit, test = m & (subj != s), m & (subj == s)
             if test.any():
                 loso_th[test] = dv[test] >= _threshold_rule(dv[fit], y[fit])
-                loso_lr[test] = _logistic(X[fit], y[fit].astype(float))(X[test])
+                loso_p[test] = _logistic(X[fit], y[fit].astype(float))(X[test])
     total = sum(in_sample[an] * np.sum(ang == an) for an in angles) / len(trials)
     print("step trigger accuracy")
     print(
@@ -96,7 +96,10 @@ def main() -> None:
         + ", ".join(f"{an:g}: {in_sample[an]:.3f}" for an in angles)
     )
     print(f"  dv threshold per direction, leave-subject-out:       {np.mean(loso_th == y):.3f}")
-    print(f"  logistic per direction, leave-subject-out:           {np.mean(loso_lr == y):.3f}")
+    print(
+        f"  logistic per direction, leave-subject-out:           {np.mean((loso_p > 0.5) == y):.3f}"
+        f" (Brier score of its probabilities {np.mean((loso_p - y) ** 2):.3f})"
+    )
     held = [x for x in a.held_out.split(",") if x]
     if held:
         h = np.isin(subj, held)
@@ -104,6 +107,11 @@ def main() -> None:
         for an in angles:
             m = ang == an
             pred[m & h] = dv[m & h] >= _threshold_rule(dv[m & ~h], y[m & ~h])
+        ph = np.zeros(len(trials))
+        for an in angles:
+            m = ang == an
+            ph[m & h] = _logistic(X[m & ~h], y[m & ~h].astype(float))(X[m & h])
+        print(f"  logistic fitted on the others, on the held-out: Brier score {np.mean((ph[h] - y[h]) ** 2):.3f}")
         tp, fp = np.sum(pred & y & h), np.sum(pred & ~y & h)
         fn = np.sum(~pred & y & h)
         print(

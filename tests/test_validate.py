@@ -10,7 +10,9 @@ import pytest
 from conftest import run_cli
 from pushrecovery.analysis.validate import run_validation, summarize, write_validation
 from pushrecovery.data.trials import Trial
+from pushrecovery.errors import PushRecoveryError
 from pushrecovery.params import default_params
+from pushrecovery.sim.variability import Variability
 
 
 def _trial(**kw) -> Trial:
@@ -49,7 +51,7 @@ def test_rows_and_summary(results, tmp_path):
     s = summarize(results, default_params())
     st = s["step_trigger"]
     assert (st["tp"], st["fp"], st["tn"], st["fn"]) == (1, 0, 1, 0)
-    assert st["accuracy"] == 1.0
+    assert st["accuracy"] == 1.0 and st["brier"] == 0.0  # deterministic: Brier = 1 - accuracy
     assert s["final_displacement"]["n"] == 1
     assert s["final_displacement"]["mae_m"] == pytest.approx(abs(rows[1]["simulated_displacement_m"] - 0.5))
     assert set(s["by_angle"]) == {"90"}
@@ -82,3 +84,25 @@ def test_cli_reports_a_malformed_table(tmp_path):
     rc, _, err = run_cli(["validate", "--trials", bad, "--out", tmp_path / "out"])
     assert rc == 2 and "pushrecovery: error:" in err and str(bad) in err
     assert not (tmp_path / "out").exists()
+
+
+def test_repeats_give_step_probabilities_and_their_brier_score():
+    """A push at the model's step threshold (the low-intensity median from behind) with
+    perceived-velocity noise: the probability is the fraction of runs that stepped, the
+    rows are those of each trial's first run, and the Brier score is computed by hand."""
+    near = _trial(peak_force=58.0, duration=0.58, impulse=58.0 * 0.58 * 0.5)
+    noise = Variability(seed=0, velocity_noise=0.03)
+    res = run_validation([near, TRIALS[1]], default_params(), workers=2, variability=noise, repeats=4)
+    first = run_validation([near], default_params(), variability=noise)[0]["row"]
+    runs = [run_validation([near], default_params(), variability=dataclasses.replace(noise, seed=k))[0] for k in range(4)]
+    p = sum(r["row"]["simulated_step"] for r in runs) / 4
+    rows = [r["row"] for r in res]
+    assert rows[0]["simulated_step_probability"] == p
+    assert {k: v for k, v in rows[0].items() if k != "simulated_step_probability"} == {
+        k: v for k, v in first.items() if k != "simulated_step_probability"
+    }
+    q = rows[1]["simulated_step_probability"]
+    s = summarize(res, default_params())
+    assert s["step_trigger"]["brier"] == pytest.approx(((p - 0.0) ** 2 + (q - 1.0) ** 2) / 2)
+    with pytest.raises(PushRecoveryError, match="without noise"):
+        run_validation(TRIALS, default_params(), repeats=2)

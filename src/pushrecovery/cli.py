@@ -42,6 +42,18 @@ PARAMS_HELP = (
 CALIBRATE_DEFAULT_BOUNDS = {"a_PUSH": (0.8, 1.25)}
 
 
+def _named_items(text: str, flag: str, form: str, example: str, allowed, what: str):
+    """(item, NAME, VALUE) of each ``NAME=VALUE`` in the comma-separated ``text``, NAME
+    checked against ``allowed`` (one-line errors naming ``flag`` and the item)."""
+    for item in filter(None, (x.strip() for x in text.split(","))):
+        name, sep, value = item.partition("=")
+        if not sep:
+            raise PushRecoveryError(f"{flag} {item!r}: must read {form}, e.g. {example}")
+        if name not in allowed:
+            raise PushRecoveryError(f"{flag} {item!r}: {name!r} is not {what} ({', '.join(allowed)})")
+        yield item, name, value
+
+
 def _parse_bounds(text: str, names: tuple[str, ...]) -> tuple[list[float], list[float]]:
     """``name=lo:hi,...`` -> (lo, hi) over ``names``; unnamed ones keep
     :data:`CALIBRATE_DEFAULT_BOUNDS` or their own range."""
@@ -51,13 +63,11 @@ def _parse_bounds(text: str, names: tuple[str, ...]) -> tuple[list[float], list[
     for i, n in enumerate(names):
         if n in CALIBRATE_DEFAULT_BOUNDS:
             lo[i], hi[i] = CALIBRATE_DEFAULT_BOUNDS[n]
-    for item in filter(None, (x.strip() for x in text.split(","))):
-        name, sep, rng = item.partition("=")
-        a, sep2, b = rng.partition(":")
-        if not (sep and sep2):
-            raise PushRecoveryError(f"--bounds {item!r}: must read NAME=LO:HI, e.g. a_PUSH=0.8:1.25")
-        if name not in names:
-            raise PushRecoveryError(f"--bounds {item!r}: {name!r} is not a calibrated parameter ({', '.join(names)})")
+    form, example = "NAME=LO:HI", "a_PUSH=0.8:1.25"
+    for item, name, rng in _named_items(text, "--bounds", form, example, names, "a calibrated parameter"):
+        a, sep, b = rng.partition(":")
+        if not sep:
+            raise PushRecoveryError(f"--bounds {item!r}: must read {form}, e.g. {example}")
         try:
             i, (x, y) = names.index(name), (float(a), float(b))
         except ValueError:
@@ -72,12 +82,7 @@ def _parse_weights(text: str, weights):
 
     fields = [f.name for f in dataclasses.fields(weights)]
     over = {}
-    for item in filter(None, (x.strip() for x in text.split(","))):
-        name, sep, value = item.partition("=")
-        if not sep:
-            raise PushRecoveryError(f"--weights {item!r}: must read NAME=VALUE, e.g. w_rest=0")
-        if name not in fields:
-            raise PushRecoveryError(f"--weights {item!r}: {name!r} is not a cost weight ({', '.join(fields)})")
+    for item, name, value in _named_items(text, "--weights", "NAME=VALUE", "w_rest=0", fields, "a cost weight"):
         try:
             over[name] = float(value)
         except ValueError:
@@ -216,6 +221,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="simulations of the trial with a measured CoM series, for its mean ± s.d. and SPM figure "
         "(default 20; 0: none)",
     )
+    v.add_argument(
+        "--repeats",
+        type=int,
+        default=1,
+        help="runs per trial, seeds seed, seed+1, ... (needs noise): step probabilities and their Brier score",
+    )
+    _add_variability_args(v)
     v.add_argument("--quiet", action="store_true", help="no progress bar")
 
     c = sub.add_parser("calibrate", help="fit model parameters to the human trials (PSO or CMA-ES)")
@@ -348,6 +360,7 @@ def _cmd_validate(args) -> int:
     from pushrecovery.analysis.validate import run_validation, summarize, write_validation
     from pushrecovery.data.trials import default_data_dir, load_trials
     from pushrecovery.io.run_folder import check_writable
+    from pushrecovery.sim.variability import Variability
     from pushrecovery.validation.trajectories import COM_FILE, FORCE_FILE, compare_trajectory
 
     path = Path(args.trials) if args.trials else default_data_dir()
@@ -371,8 +384,17 @@ def _cmd_validate(args) -> int:
     import time
 
     t0 = time.perf_counter()
-    results = run_validation(trials, params, workers=args.workers, progress=not args.quiet and sys.stderr.isatty())
+    noise = Variability(**{k: v for k, v in _variability_overrides(args).items() if v is not None})
+    results = run_validation(
+        trials,
+        params,
+        workers=args.workers,
+        progress=not args.quiet and sys.stderr.isatty(),
+        variability=noise,
+        repeats=args.repeats,
+    )
     summary = summarize(results, params)
+    summary["variability"], summary["repeats"] = dataclasses.asdict(noise), args.repeats
     trajectory = None
     folder = path if path.is_dir() else path.parent
     if args.trajectory_runs < 0:

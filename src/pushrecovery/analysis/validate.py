@@ -17,7 +17,13 @@ with the measurements:
 * step type: among the trials where both stepped, the fraction whose first simulated
   step is of the human's kind (``CrossoverIndex`` 1: crossover, -1: side step);
 * falls, and ``not_at_rest``: runs that did not fall but were still moving at the end
-  (every person came to rest within the trial).
+  (every person came to rest within the trial);
+* the Brier score of the step prediction, mean (p - y)^2 over the trials with y = 1 when
+  the person stepped and p the simulated probability of a step: with ``repeats`` > 1
+  and noise (:class:`~pushrecovery.sim.variability.Variability`, seeds seed, seed + 1,
+  ...) p is the fraction of the trial's runs that stepped (``simulated_step_probability``
+  in ``trials.csv``); deterministic, p is 0 or 1 and the score is 1 - accuracy. Every
+  other column and figure is that of the trial's first run (seed ``seed``).
 
 The measured trials' series are too few for an SPM comparison of CoM trajectories (one
 trial with a CoM series and a known push): the report says so rather than testing one
@@ -27,6 +33,7 @@ curve against itself.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import math
 import os
@@ -39,6 +46,7 @@ import numpy as np
 from pushrecovery.data.trials import CAPTURE_RATE, Trial
 from pushrecovery.errors import PushRecoveryError
 from pushrecovery.params import ModelParams
+from pushrecovery.sim.variability import Variability
 
 ROW_COLUMNS = (
     "subject",
@@ -63,6 +71,7 @@ ROW_COLUMNS = (
     "simulated_time_to_rest_s",
     "measured_step_type",
     "simulated_step_type",
+    "simulated_step_probability",
 )
 EXERTIONS = (
     "hip_extension",
@@ -77,7 +86,7 @@ _CHARACTERS: dict = {}
 REF_BODY = (70.0, 1.70)  #: body (mass [kg], height [m]) of the torque-surface figures
 
 
-def _simulate_trial(trial: Trial, params: ModelParams) -> dict:
+def _simulate_trial(trial: Trial, params: ModelParams, variability=None) -> dict:
     """One trial's simulation and comparison row (runs in a worker)."""
     from pushrecovery.api import simulate
     from pushrecovery.body.character import make_character
@@ -86,6 +95,8 @@ def _simulate_trial(trial: Trial, params: ModelParams) -> dict:
     from pushrecovery.validation.torque_limits import check_recording
 
     scen = trial_scenario(trial, sim=trial_sim_config(), params=params)
+    if variability is not None:
+        scen = dataclasses.replace(scen, variability=variability)
     ch = _CHARACTERS.get(scen.body)
     if ch is None:
         ch = _CHARACTERS[scen.body] = make_character(scen.body)
@@ -116,6 +127,7 @@ def _simulate_trial(trial: Trial, params: ModelParams) -> dict:
         "simulated_time_to_rest_s": "" if s["time_to_rest_s"] is None else s["time_to_rest_s"],
         "measured_step_type": {1: "crossover", -1: "side", 0: ""}[trial.crossover],
         "simulated_step_type": ("crossover" if kinds and kinds[0] == "crossover" else "side") if kinds else "",
+        "simulated_step_probability": float(s["n_steps"] > 0),  # over the repeats: run_validation
     }
     velocity = rec.qvel[:, ch.dadr]
     checks = check_recording(rec.time, rec.angle, rec.torque, trial.mass, trial.height, DOF_NAMES, velocity)
@@ -136,19 +148,40 @@ def _simulate_trial(trial: Trial, params: ModelParams) -> dict:
     return {"row": row, "within": within, "samples": samples}
 
 
-def run_validation(trials: list[Trial], params: ModelParams, workers: int = 1, progress: bool = False) -> list[dict]:
-    """Simulate every trial; results in the trials' order."""
+def run_validation(
+    trials: list[Trial],
+    params: ModelParams,
+    workers: int = 1,
+    progress: bool = False,
+    variability: Variability | None = None,
+    repeats: int = 1,
+) -> list[dict]:
+    """Simulate every trial (``repeats`` times, seeds ``variability.seed`` + r); results
+    in the trials' order, each that of its first run with the step probability over all."""
     if workers < 1:
         raise PushRecoveryError(f"workers = {workers}: must be at least 1")
-    results: list[dict | None] = [None] * len(trials)
+    if isinstance(repeats, bool) or not isinstance(repeats, int) or repeats < 1:
+        raise PushRecoveryError(f"repeats = {repeats!r}: must be an integer >= 1")
+    if repeats > 1 and (variability is None or not variability.active):
+        raise PushRecoveryError(
+            f"repeats = {repeats} without noise would repeat identical runs: "
+            "give --velocity-noise, --position-noise or --torque-noise"
+        )
+    s0 = variability.seed if variability is not None else 0
+    tasks = [
+        (i, r, dataclasses.replace(variability, seed=s0 + r) if variability is not None else None)
+        for i in range(len(trials))
+        for r in range(repeats)
+    ]
+    runs: dict[tuple[int, int], dict] = {}
     bar = None
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=len(trials), desc="validate", unit="trial")
+        bar = tqdm(total=len(tasks), desc="validate", unit="run")
     if workers == 1:
-        for i, t in enumerate(trials):
-            results[i] = _simulate_trial(t, params)
+        for i, r, v in tasks:
+            runs[i, r] = _simulate_trial(trials[i], params, v)
             if bar is not None:
                 bar.update(1)
     else:
@@ -156,14 +189,21 @@ def run_validation(trials: list[Trial], params: ModelParams, workers: int = 1, p
 
         ctx = mp.get_context("fork") if os.name == "posix" else mp.get_context()
         with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
-            futs = {ex.submit(_simulate_trial, t, params): i for i, t in enumerate(trials)}
+            futs = {ex.submit(_simulate_trial, trials[i], params, v): (i, r) for i, r, v in tasks}
             for fut in as_completed(futs):
-                results[futs[fut]] = fut.result()
+                runs[futs[fut]] = fut.result()
                 if bar is not None:
                     bar.update(1)
     if bar is not None:
         bar.close()
-    return results  # type: ignore[return-value]
+    results = []
+    for i in range(len(trials)):
+        first = runs[i, 0]
+        first["row"]["simulated_step_probability"] = float(
+            np.mean([runs[i, r]["row"]["simulated_step"] for r in range(repeats)])
+        )
+        results.append(first)
+    return results
 
 
 def _metrics(rows: list[dict]) -> dict:
@@ -176,9 +216,13 @@ def _metrics(rows: list[dict]) -> dict:
     disp = displacement_errors(
         [r["measured_displacement_m"] for r in steppers], [r["simulated_displacement_m"] for r in steppers]
     )
+    prob = np.array([r["simulated_step_probability"] for r in rows], float)
     return {
         "n_trials": len(rows),
-        "step_trigger": {k: cm[k] for k in ("sensitivity", "precision", "accuracy", "tp", "fp", "tn", "fn")},
+        "step_trigger": {
+            **{k: cm[k] for k in ("sensitivity", "precision", "accuracy", "tp", "fp", "tn", "fn")},
+            "brier": float(np.mean((prob - m) ** 2)) if rows else math.nan,
+        },
         "final_displacement": {k: disp[k] for k in ("mae_m", "rmse_m", "corr", "n")},
         "peak_speed": {
             "mae_m_s": mae([r["measured_peak_speed_m_s"] for r in rows], [r["simulated_peak_speed_m_s"] for r in rows])
@@ -312,7 +356,12 @@ def _report(out: Path, s: dict, rejected) -> None:
         "## Step trigger ('positive' = a step)",
         "",
         f"sensitivity {_fmt(st['sensitivity'])}, precision {_fmt(st['precision'])}, accuracy {_fmt(st['accuracy'])} "
-        f"(tp {st['tp']}, fp {st['fp']}, tn {st['tn']}, fn {st['fn']})",
+        f"(tp {st['tp']}, fp {st['fp']}, tn {st['tn']}, fn {st['fn']}); Brier score {_fmt(st['brier'])}"
+        + (
+            f" (step probabilities over {s['repeats']} noisy runs per trial)"
+            if s.get("repeats", 1) > 1
+            else " (deterministic: 1 - accuracy)"
+        ),
         "",
         "![confusion](confusion.png)",
         "",
