@@ -94,7 +94,9 @@ def test_repeats_give_step_probabilities_and_their_brier_score():
     noise = Variability(seed=0, velocity_noise=0.03)
     res = run_validation([near, TRIALS[1]], default_params(), workers=2, variability=noise, repeats=4)
     first = run_validation([near], default_params(), variability=noise)[0]["row"]
-    runs = [run_validation([near], default_params(), variability=dataclasses.replace(noise, seed=k))[0] for k in range(4)]
+    runs = [
+        run_validation([near], default_params(), variability=dataclasses.replace(noise, seed=k))[0] for k in range(4)
+    ]
     p = sum(r["row"]["simulated_step"] for r in runs) / 4
     rows = [r["row"] for r in res]
     assert rows[0]["simulated_step_probability"] == p

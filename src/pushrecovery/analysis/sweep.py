@@ -248,8 +248,8 @@ def outcome_probabilities(rows: list[dict]) -> dict[tuple[float, float], dict[st
 def plot_balance_map(csv_path: Path, png: Path, title: str = "") -> None:
     """Heatmap of outcomes over force x duration, cells labelled with the step count.
 
-    With several runs per cell (noise, ``repeats``): the probability of a fall as the
-    colour, and in each cell the percentages of runs that stepped / fell.
+    With several runs per cell (noise, ``repeats``): the probability of a step or a fall
+    as the colour, and in each cell the percentages of runs that stepped / fell.
     """
     import matplotlib
 
@@ -302,16 +302,20 @@ def plot_balance_map(csv_path: Path, png: Path, title: str = "") -> None:
 
 
 def _plot_probability_map(probs: dict, forces: list, durs: list, png: Path, title: str) -> None:
+    """Colour: the probability that a push is not stood (a step or a fall); text: the
+    percentages of runs that stepped and recovered / fell."""
     import matplotlib.pyplot as plt
 
-    fall = np.full((len(durs), len(forces)), np.nan)
+    moved = np.full((len(durs), len(forces)), np.nan)
     fig, ax = plt.subplots(figsize=(1.6 + 0.6 * len(forces), 1.2 + 0.45 * len(durs)), constrained_layout=True)
     for (f, d), p in probs.items():
         i, j = durs.index(d), forces.index(f)
-        fall[i, j] = p["fell"] + p["diverged"]
-        ax.text(j, i, f"{100 * p['stepped']:.0f}/{100 * fall[i, j]:.0f}", ha="center", va="center", fontsize=6)
-    im = ax.imshow(fall, origin="lower", cmap="Reds", vmin=0.0, vmax=1.0, aspect="auto")
-    fig.colorbar(im, ax=ax, label="probability of a fall")
+        fell = p["fell"] + p["diverged"]
+        moved[i, j] = p["stepped"] + fell
+        colour = "white" if moved[i, j] > 0.6 else "black"
+        ax.text(j, i, f"{100 * p['stepped']:.0f}/{100 * fell:.0f}", ha="center", va="center", fontsize=6, color=colour)
+    im = ax.imshow(moved, origin="lower", cmap="YlOrRd", vmin=0.0, vmax=1.0, aspect="auto")
+    fig.colorbar(im, ax=ax, label="probability of a step or a fall")
     ax.set_xticks(range(len(forces)), [f"{f:g}" for f in forces], rotation=90, fontsize=8)
     ax.set_yticks(range(len(durs)), [f"{d:g}" for d in durs], fontsize=8)
     ax.set_xlabel("peak push force [N]")
