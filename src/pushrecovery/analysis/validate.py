@@ -373,13 +373,14 @@ def _report(out: Path, s: dict, rejected) -> None:
         "",
         "## By push direction",
         "",
-        "| angle | n | sensitivity | precision | accuracy | disp. MAE [m] | disp. r | peak-speed MAE [m/s] |",
-        "|---|---|---|---|---|---|---|---|",
+        "| angle | n | sensitivity | precision | accuracy | Brier | disp. MAE [m] | disp. r | peak-speed MAE [m/s] |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for a, v in s["by_angle"].items():
         lines.append(
             f"| {a} | {v['n_trials']} | {_fmt(v['step_trigger']['sensitivity'])} | {_fmt(v['step_trigger']['precision'])}"
-            f" | {_fmt(v['step_trigger']['accuracy'])} | {_fmt(v['final_displacement']['mae_m'])} | "
+            f" | {_fmt(v['step_trigger']['accuracy'])} | {_fmt(v['step_trigger']['brier'])}"
+            f" | {_fmt(v['final_displacement']['mae_m'])} | "
             f"{_fmt(v['final_displacement']['corr'])} | {_fmt(v['peak_speed']['mae_m_s'])} |"
         )
     lines += ["", "## Lower-limb torques within the Anderson (2007) limits (fraction of ticks)", ""]
