@@ -167,6 +167,13 @@ def _variability_overrides(args) -> dict:
     return {k: getattr(args, k) for k in ("seed", "velocity_noise", "position_noise", "torque_noise", "noise_time")}
 
 
+def _variability_argument(args):
+    """The Variability the noise flags give (flags left out keep its defaults)."""
+    from pushrecovery.sim.variability import Variability
+
+    return Variability(**{k: v for k, v in _variability_overrides(args).items() if v is not None})
+
+
 def build_parser() -> argparse.ArgumentParser:
     from pushrecovery import __version__
 
@@ -325,7 +332,6 @@ def _cmd_sweep(args) -> int:
     from pushrecovery.body.model import BodyConfig
     from pushrecovery.errors import check_choice
     from pushrecovery.push.profile import PROFILES
-    from pushrecovery.sim.variability import Variability
 
     check_choice("profile", args.profile, PROFILES[:4])
     body = BodyConfig(height=args.height, mass=args.mass)
@@ -337,7 +343,7 @@ def _cmd_sweep(args) -> int:
         profile=args.profile,
         body=body,
         params=params,
-        variability=Variability(**{k: v for k, v in _variability_overrides(args).items() if v is not None}),
+        variability=_variability_argument(args),
         repeats=args.repeats,
     )
     out = Path(args.out)
@@ -360,7 +366,6 @@ def _cmd_validate(args) -> int:
     from pushrecovery.analysis.validate import run_validation, summarize, write_validation
     from pushrecovery.data.trials import default_data_dir, load_trials
     from pushrecovery.io.run_folder import check_writable
-    from pushrecovery.sim.variability import Variability
     from pushrecovery.validation.trajectories import COM_FILE, FORCE_FILE, compare_trajectory
 
     path = Path(args.trials) if args.trials else default_data_dir()
@@ -384,7 +389,7 @@ def _cmd_validate(args) -> int:
     import time
 
     t0 = time.perf_counter()
-    noise = Variability(**{k: v for k, v in _variability_overrides(args).items() if v is not None})
+    noise = _variability_argument(args)
     results = run_validation(
         trials,
         params,

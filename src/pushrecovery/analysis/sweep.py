@@ -29,7 +29,7 @@ import numpy as np
 from pushrecovery.body.model import BodyConfig
 from pushrecovery.errors import PushRecoveryError, check_range
 from pushrecovery.params import ModelParams
-from pushrecovery.sim.variability import Variability
+from pushrecovery.sim.variability import Variability, check_repeats
 
 COLUMNS = (
     "force_N",
@@ -83,13 +83,7 @@ class SweepSpec:
     repeats: int = 1  # runs per cell (with noise: the outcome's probabilities)
 
     def __post_init__(self) -> None:
-        if isinstance(self.repeats, bool) or not isinstance(self.repeats, int) or not 1 <= self.repeats <= 10000:
-            raise PushRecoveryError(f"repeats = {self.repeats!r}: must be an integer from 1 to 10000")
-        if self.repeats > 1 and not self.variability.active:
-            raise PushRecoveryError(
-                f"repeats = {self.repeats} without noise would repeat identical runs: "
-                "give --velocity-noise, --position-noise or --torque-noise"
-            )
+        check_repeats(self.repeats, self.variability)
         for f in self.forces:
             check_range("sweep force", f, 0.0, 5000.0, unit="N")
         for d in self.durations:

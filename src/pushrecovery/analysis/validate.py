@@ -46,7 +46,7 @@ import numpy as np
 from pushrecovery.data.trials import CAPTURE_RATE, Trial
 from pushrecovery.errors import PushRecoveryError
 from pushrecovery.params import ModelParams
-from pushrecovery.sim.variability import Variability
+from pushrecovery.sim.variability import Variability, check_repeats
 
 ROW_COLUMNS = (
     "subject",
@@ -160,13 +160,7 @@ def run_validation(
     in the trials' order, each that of its first run with the step probability over all."""
     if workers < 1:
         raise PushRecoveryError(f"workers = {workers}: must be at least 1")
-    if isinstance(repeats, bool) or not isinstance(repeats, int) or repeats < 1:
-        raise PushRecoveryError(f"repeats = {repeats!r}: must be an integer >= 1")
-    if repeats > 1 and (variability is None or not variability.active):
-        raise PushRecoveryError(
-            f"repeats = {repeats} without noise would repeat identical runs: "
-            "give --velocity-noise, --position-noise or --torque-noise"
-        )
+    check_repeats(repeats, variability)
     s0 = variability.seed if variability is not None else 0
     tasks = [
         (i, r, dataclasses.replace(variability, seed=s0 + r) if variability is not None else None)

@@ -87,15 +87,18 @@ def distance_to_boundary(polygon: np.ndarray, p: np.ndarray, edges=None) -> floa
 def ray_exit(polygon: np.ndarray, p: np.ndarray, direction: np.ndarray, edges=None) -> float:
     """Distance s >= 0 along unit ``direction`` from p (inside) to where it leaves the polygon.
 
-    Returns 0 if p is on the boundary heading out, NaN if p is outside.
+    Returns 0 if p is on the boundary heading out, NaN if p is outside. One pass over the
+    edges: the inside test of :func:`inside` and the exit point together.
     """
     edges = edges or _edges(polygon)
-    if not inside(polygon, p, edges):
+    if len(polygon) < 3:
         return math.nan
     px, py = float(p[0]), float(p[1])
     dx, dy = float(direction[0]), float(direction[1])
     best = None
     for ax, ay, ex, ey in edges:
+        if not ex * (py - ay) - ey * (px - ax) >= -1e-12:
+            return math.nan  # outside this edge (the test of inside())
         # p + s d = a + t e: solve the 2x2 system by Cramer's rule
         den = -dx * ey + dy * ex
         if abs(den) < 1e-15:
@@ -151,25 +154,9 @@ def balance_measures(
         is_in = inside(polygon, c, e)
         d = distance_to_boundary(polygon, c, e) * (1.0 if is_in else -1.0)
         return BalanceMeasures(d, math.inf if is_in else -math.inf, d, x, is_in)
-    # inside() and ray_exit() in one pass over the edges (the same arithmetic)
-    dx, dy = vx / speed, vy / speed
-    is_in = True
-    best = None
-    for ax, ay, ex, ey in e:
-        rx, ry = ax - cx, ay - cy
-        if ex * (cy - ay) - ey * (cx - ax) < -1e-12:
-            is_in = False
-            break
-        den = -dx * ey + dy * ex
-        if abs(den) < 1e-15:
-            continue
-        s_ = (-rx * ey + ry * ex) / den
-        t_ = (dx * ry - dy * rx) / den
-        if -1e-12 <= t_ <= 1 + 1e-12 and s_ >= -1e-12:
-            best = s_ if best is None else max(best, s_)
-    if is_in:
-        dtb = best if best is not None else 0.0
-    else:
+    dtb = ray_exit(polygon, c, (vx / speed, vy / speed), e)  # NaN: the CoM is outside
+    is_in = not math.isnan(dtb)
+    if not is_in:
         dtb = -distance_to_boundary(polygon, c, e)
     mos = dtb - speed / omega0
     return BalanceMeasures(dtb, dtb / speed, mos, x, is_in)

@@ -78,15 +78,14 @@ class Simulation:
         self.push = push
         self.config = config
         self.variability = variability if variability is not None and variability.active else None
-        if self.variability is not None and self.variability.senses and not getattr(controller, "perceives_com", False):
-            from pushrecovery.errors import PushRecoveryError
+        self.n_sub = substeps(config.control_period, character.physics.timestep)
+        from pushrecovery.errors import PushRecoveryError
 
+        if self.variability is not None and self.variability.senses and not getattr(controller, "perceives_com", False):
             raise PushRecoveryError(
                 f"velocity / position noise needs a controller that estimates the CoM state (recovery), "
                 f"not {type(controller).__name__}"
             )
-        self.n_sub = substeps(config.control_period, character.physics.timestep)
-        from pushrecovery.errors import PushRecoveryError
 
         if push is not None:
             if push.start >= config.duration:
@@ -113,16 +112,14 @@ class Simulation:
         rec = Recording.allocate(n_ticks, m.nq, m.nv, m.nsensordata)
         pd = PDControl(*actuator_gains(m))
         self.controller.reset(d)
-        motor = None
-        if self.variability is not None:
-            rng = np.random.default_rng(self.variability.seed)
-            self.controller.perception = (
-                PerceptionNoise(rng, self.variability, cfg.control_period) if self.variability.senses else None
-            )
-            if self.variability.torque_noise > 0.0:
-                motor = MotorNoise(rng, self.variability, m.nu, cfg.control_period)
-        elif getattr(self.controller, "perceives_com", False):
-            self.controller.perception = None  # no noise left over from an earlier run
+        motor = perception = None
+        noise = self.variability
+        if noise is not None:
+            rng = np.random.default_rng(noise.seed)  # perception draws first each tick, then the motor noise
+            perception = PerceptionNoise(rng, noise, cfg.control_period) if noise.senses else None
+            motor = MotorNoise(rng, noise, m.nu, cfg.control_period) if noise.torque_noise > 0.0 else None
+        if getattr(self.controller, "perceives_com", False):
+            self.controller.perception = perception  # None: no noise left over from an earlier run
         events = RunEvents()
         sensors = SensorMap.of(m)
         ground = sensors.has_ground

@@ -80,6 +80,18 @@ class Variability:
         return self.senses or self.torque_noise > 0.0
 
 
+def check_repeats(repeats: int, variability: Variability | None) -> int:
+    """Check a number of runs per case: an integer 1-10000, more than one only with noise."""
+    if isinstance(repeats, bool) or not isinstance(repeats, int) or not 1 <= repeats <= 10000:
+        raise PushRecoveryError(f"repeats = {repeats!r}: must be an integer from 1 to 10000")
+    if repeats > 1 and (variability is None or not variability.active):
+        raise PushRecoveryError(
+            f"repeats = {repeats} without noise would repeat identical runs: "
+            "give --velocity-noise, --position-noise or --torque-noise"
+        )
+    return repeats
+
+
 class OUNoise:
     """``n`` independent Ornstein-Uhlenbeck processes of standard deviation ``sigma``.
 
