@@ -145,8 +145,8 @@ def test_high_pushes_from_behind_are_recovered(character, force):
 
 _SHORT_OF_PEOPLE = pytest.mark.xfail(
     strict=True,
-    reason="measured short of the human range: the defaults end 0.17 / 0.18 m from where they "
-    "stood after 90 / 100 N, one step each (people who stepped: 0.31-1.17 m); see the issue notes",
+    reason="measured short of the human range: the defaults end 0.22 / 0.24 m from where they "
+    "stood after 90 / 100 N, a 0.30 m step each (people who stepped: 0.31-1.17 m); see the issue notes",
 )
 
 
@@ -177,14 +177,7 @@ def test_high_lateral_and_oblique_pushes_are_recovered(character, angle):
     assert r.summary["time_to_rest_s"] is not None
 
 
-_SHORT_AT_45 = pytest.mark.xfail(
-    strict=True,
-    reason="measured short of the human range since the after-step CoM driving (session 5): "
-    "0.259 m after two steps against the people's 5th percentile 0.261 m; see the issue notes",
-)
-
-
-@pytest.mark.parametrize("angle", [0.0, pytest.param(45.0, marks=_SHORT_AT_45), 135.0, 180.0])
+@pytest.mark.parametrize("angle", [0.0, 45.0, 135.0, 180.0])
 def test_high_lateral_and_oblique_pushes_end_as_far_as_people_do(character, angle):
     """After the high-intensity median push from the side and at 45 / 135 deg the
     character ends as far from where it stood as the people who stepped (5th-95th
