@@ -63,6 +63,30 @@ def test_lateral_step_kind_follows_the_lateral_speed(character, angle, loaded):
         assert states[np.argmax(states != STANDING)] == leg
 
 
+@pytest.mark.parametrize("angle", [90.0, 45.0])
+def test_step_kinds_name_the_controller_s_own_swings(character, angle):
+    """A detected step is labelled side / crossover / closing only if the controller swung
+    that foot while it was in the air (from 0.05 s before its lift-off to its touch-down);
+    else it is "passive". After the high median push from behind the trailing foot lifts
+    for a moment after the touch-down with no step planned (it was labelled as the other
+    foot's step before); at 45 deg the second foot lifts 0.05 s before the controller starts
+    its step, which is still that step."""
+    r = _run(angle, HIGH, character)
+    rec = r.recording
+    swung_by_controller = []
+    for st in r.summary["steps"]:
+        k0, k1 = np.searchsorted(rec.time, [st["liftoff_s"] - 0.05, st["touchdown_s"]])
+        own = STEP_RIGHT if st["foot"] == "right" else STEP_LEFT
+        swung = bool(np.any(rec.state[k0:k1] == own))
+        swung_by_controller.append(swung)
+        assert (st["kind"] != "passive") == swung, st
+    assert any(swung_by_controller)
+    if angle == 90.0:
+        assert not all(swung_by_controller)  # the trailing foot's unplanned lift
+    else:
+        assert r.summary["step_kinds"][:2] == ["side", "side"]
+
+
 def test_push_far_beyond_the_human_range_is_a_detected_fall(character):
     r = _run(90.0, dict(force=300.0, duration=1.0), character)
     assert r.summary["outcome"] == "fell"

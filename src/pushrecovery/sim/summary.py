@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pushrecovery.control.base import STEP_LEFT, STEP_RIGHT
 from pushrecovery.sim.recording import Recording
 
 
@@ -58,14 +59,19 @@ def detect_steps(rec: Recording, min_air: float = 0.03, min_length: float = 0.03
 _KINDS = {1.0: "side", 2.0: "crossover", 3.0: "closing"}
 
 
-def _step_kind(rec: Recording, liftoff: float) -> str:
-    """Kind of the step lifting off at ``liftoff`` as the controller recorded it
-    (side / crossover / closing), or "passive" for a foot lift no controller planned."""
+def _step_kind(rec: Recording, step: StepEvent) -> str:
+    """Kind of ``step`` as the controller recorded it (side / crossover / closing), or
+    "passive" for a foot lift no controller planned: the first kind recorded from 0.05 s
+    before its lift-off to its touch-down at ticks where that foot was the swing foot (a
+    foot that lifts just after the other one's planned step is not that step; one the
+    controller starts to swing once it is in the air is)."""
     kind = rec.extras.get("step_kind")
     if kind is None:
         return "passive"
-    k = int(np.searchsorted(rec.time, liftoff - 0.05))
-    window = kind[k : k + 20]
+    k0 = int(np.searchsorted(rec.time, step.liftoff - 0.05))
+    k1 = int(np.searchsorted(rec.time, step.touchdown))
+    swinging = rec.state[k0:k1] == (STEP_RIGHT if step.foot == 0 else STEP_LEFT)
+    window = kind[k0:k1][swinging]
     planned = window[window > 0]
     return _KINDS.get(float(planned[0]), "passive") if planned.size else "passive"
 
@@ -91,7 +97,7 @@ def summarize(rec: Recording, events, push, rest_speed: float) -> dict:
     speed = np.hypot(rec.com_vel[after, 0], rec.com_vel[after, 1])
     disp = rec.com[-1, :2] - rec.com[k0, :2]
     steps = detect_steps(rec)
-    kinds = [_step_kind(rec, s_.liftoff) for s_ in steps]
+    kinds = [_step_kind(rec, s_) for s_ in steps]
     if events.diverged_time is not None:
         outcome = "diverged"
     elif events.fall_time is not None:
