@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pushrecovery.analysis.validate import run_validation, summarize
+from pushrecovery.analysis.validate import row_outcome, run_validation, summarize
 from pushrecovery.calibration.cost import trial_error
 from pushrecovery.data.trials import default_data_dir, load_trials, stratified_sample, subject_split
 from pushrecovery.params import default_params, load_params
@@ -61,16 +61,7 @@ def main(argv: list[str] | None = None) -> int:
     wall = time.perf_counter() - t0
     s = summarize(res, params)
     rows = [r["row"] for r in res]
-    outcomes = [
-        {
-            "stepped": bool(r["simulated_step"]),
-            "displacement": r["simulated_displacement_m"],
-            "peak_speed": r["simulated_peak_speed_m_s"],
-            "outcome": r["simulated_outcome"],
-            "at_rest": r["simulated_time_to_rest_s"] != "",
-        }
-        for r in rows
-    ]
+    outcomes = [row_outcome(r) for r in rows]
     cost = np.mean([trial_error(t, o) for t, o in zip(sample, outcomes, strict=True)])
     st, fd = s["step_trigger"], s["final_displacement"]
     both = [r for r in rows if r["measured_step"] and r["simulated_step"]]

@@ -56,7 +56,8 @@ def measured(trial: Trial, params: ModelParams) -> Trial:
         stepped=o["stepped"],
         step_onset=1.5 if o["stepped"] else None,
         crossover=-1 if o["stepped"] else 0,
-        max_speed=o["peak_speed"],
+        max_speed=o["pre_step_speed"],  # MaxSpeed: the peak before the step
+        peak_speed=o["peak_speed"],  # MaxLinMom_xf / mass: over the whole trial
         final_x=0.0,
         final_y=o["displacement"],
     )
@@ -102,23 +103,35 @@ def test_cost_terms(trials):
         "outcome": "stood",
         "stepped": False,
         "displacement": stood.final_displacement,
-        "peak_speed": stood.max_speed,
+        "peak_speed": stood.peak_speed,
+        "pre_step_speed": stood.max_speed,
     }
     assert trial_error(stood, same, w) == 0.0
     # a step where the person stood: mismatch + displacement (now counted) + speed
-    o = {"outcome": "stepped", "stepped": True, "displacement": stood.final_displacement + 0.1, "peak_speed": 0.0}
-    assert trial_error(stood, o, w) == pytest.approx(2.0 + 3.0 * 0.1 + 5.0 * stood.max_speed)
+    o = {"outcome": "stepped", "stepped": True, "displacement": stood.final_displacement + 0.1}
+    o |= {"peak_speed": 0.0, "pre_step_speed": 0.0}
+    assert trial_error(stood, o, w) == pytest.approx(2.0 + 3.0 * 0.1 + 5.0 * stood.max_speed + stood.peak_speed)
     o = {
         "outcome": "fell",
         "stepped": True,
         "displacement": stepped.final_displacement,
-        "peak_speed": stepped.max_speed,
+        "peak_speed": stepped.peak_speed,
+        "pre_step_speed": stepped.max_speed,
     }
     assert trial_error(stepped, o, w) == 100.0
     # still moving at the end of the run: the rest penalty (a fall pays only its own)
     o = {**o, "outcome": "stepped", "at_rest": False}
     assert trial_error(stepped, o, w) == 7.0
     assert trial_error(stepped, {**o, "outcome": "fell"}, w) == 100.0
+    # the table's MaxSpeed is compared with the peak before the step, and its whole-trial
+    # peak (MaxLinMom_xf / mass, where known) with the run's peak
+    w = CostWeights(w_speed=5.0, w_peak_speed=3.0)
+    o = {"outcome": "stepped", "stepped": True, "displacement": stepped.final_displacement, "at_rest": True}
+    assert trial_error(stepped, {**o, "pre_step_speed": stepped.max_speed, "peak_speed": stepped.peak_speed}, w) == 0.0
+    o = {**o, "pre_step_speed": stepped.max_speed + 0.1, "peak_speed": stepped.peak_speed - 0.2}
+    assert trial_error(stepped, o, w) == pytest.approx(5.0 * 0.1 + 3.0 * 0.2)
+    unknown = dataclasses.replace(stepped, peak_speed=None)
+    assert trial_error(unknown, o, w) == pytest.approx(5.0 * 0.1)  # no whole-trial peak measured
     assert (
         trial_cost(KNOWN, trials, sim=SIM, weights=WEIGHTS) == 0.0
     )  # the known parameters reproduce the "measurements"

@@ -35,6 +35,7 @@ def test_low_pushes_from_behind_are_absorbed_without_a_step(character, force):
     assert r.summary["n_steps"] == 0
     assert r.summary["time_to_rest_s"] is not None
     assert np.nanmin(r.recording.extras["ttbos_s"]) > 0.5  # never below the threshold
+    assert r.summary["peak_com_speed_before_step_m_s"] == r.summary["peak_com_speed_m_s"]  # no step
 
 
 @pytest.mark.parametrize("angle", [90.0, 0.0, 180.0])
@@ -46,6 +47,13 @@ def test_high_pushes_trigger_a_step(character, angle):
     k = int(np.searchsorted(r.recording.time, r.push.start + onset))
     assert np.min(ttb[: k + 1]) < default_params().T  # the step came after TtBoS crossed the threshold
     assert r.summary["outcome"] != "diverged"
+    # the peak speed before the step (the trial table's MaxSpeed) stops at the lift-off
+    rec = r.recording
+    speed = np.hypot(rec.com_vel[:, 0], rec.com_vel[:, 1])
+    k0 = int(np.searchsorted(rec.time, r.push.start - 1e-12))
+    assert r.summary["peak_com_speed_before_step_m_s"] == pytest.approx(speed[k0:k].max())
+    assert r.summary["peak_com_speed_before_step_m_s"] <= r.summary["peak_com_speed_m_s"]
+    assert r.summary["min_ttbos_before_step_s"] == pytest.approx(ttb[k0:k].min())  # like the table's MinTtb
 
 
 @pytest.mark.parametrize("angle,loaded", [(0.0, STEP_LEFT), (180.0, STEP_RIGHT)])

@@ -101,6 +101,7 @@ def test_synthetic_table_loads(tmp_path):
     assert (b.intensity, b.stepped, b.step_onset, b.crossover) == ("H", True, 2.0, 1)
     assert b.final_displacement == pytest.approx(0.5)
     assert (c.intensity, c.crossover, c.min_ttb, c.max_speed) == ("M", -1, 0.3, 0.4)
+    assert c.peak_speed is None  # no MaxLinMom_xf column
     ok, rejected = load_trials(path, strict=False)
     assert ok == trials and rejected == []
 
@@ -159,6 +160,14 @@ def test_bad_value(tmp_path, row, change, fragments):
     assert [t.row for t in trials] == [r for r in (1, 2, 3) if r != row]
     assert len(rejected) == 1 and rejected[0][0] == row
     assert fragments[1] in rejected[0][1]
+
+
+def test_optional_peak_momentum_column(tmp_path):
+    rows = [dict(r, MaxLinMom_xf=m) for r, m in zip(SYNTH, ("14.0", "56.0", "33.3"), strict=True)]
+    trials = load_trials(write_table(tmp_path / "t.csv", rows))
+    assert [t.peak_speed for t in trials] == pytest.approx([0.2, 0.8, 0.6])
+    rows[1]["MaxLinMom_xf"] = "-1"
+    check_error(write_table(tmp_path / "t.csv", rows), ["row 2", "column 'MaxLinMom_xf'", "out of range"])
 
 
 def test_non_stepper_step_frame_is_ignored(tmp_path):
@@ -254,6 +263,24 @@ def test_real_table_facts(real_trials):
     assert all(t.crossover == 0 and t.step_onset is None for t in trials if not t.stepped)
     acc = sum((t.min_ttb < 0.5) == t.stepped for t in trials) / len(trials)
     assert acc == pytest.approx(0.90, abs=0.05)
+
+
+def test_max_speed_stops_at_the_step_onset(real_trials):
+    """The table's MaxSpeed is the peak CoM speed before the step: in the one trial with
+    a CoM series it is the peak of the series up to StepFrame, not of the whole series
+    (whose peak is MaxLinMom_xf / mass); without a step the two columns agree."""
+    from scipy.signal import savgol_filter
+
+    t = next(u for u in real_trials if (u.subject, u.sc_index, u.push_name) == ("BAB0597A", 0, "PH90_2"))
+    com = load_series(need_data("trial_com.csv"))
+    speed = np.hypot(*savgol_filter(com[:2], 41, 3, deriv=1, delta=1 / 200, axis=1))
+    k = round(t.step_onset * 200)
+    assert speed[:k].max() == pytest.approx(t.max_speed, abs=0.01)
+    assert speed.max() == pytest.approx(t.peak_speed, abs=0.02)
+    assert speed.max() > 1.5 * t.max_speed
+    ratio = [t.max_speed / t.peak_speed for t in real_trials if not t.stepped]
+    assert median(ratio) == pytest.approx(1.0, abs=0.01)
+    assert median(t.max_speed / t.peak_speed for t in real_trials if t.stepped) < 0.8
 
 
 # ---------------------------------------------------------------- subject split

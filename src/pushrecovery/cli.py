@@ -261,7 +261,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     c.add_argument(
         "--weights",
-        help="cost weights, e.g. w_rest=0,w_step=2 (model stage: w_step, w_displacement, w_speed, w_fall, "
+        help="cost weights, e.g. w_rest=0,w_step=2 (model stage: w_step, w_displacement, w_speed, w_peak_speed, w_fall, "
         "w_rest; joint stage: w_angle, h_angle, w_effort, h_effort, w_fall)",
     )
     c.add_argument("--max-trials", type=int, default=10, help="trials drawn from the calibration subjects (default 10)")

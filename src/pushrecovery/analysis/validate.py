@@ -67,6 +67,10 @@ ROW_COLUMNS = (
     "simulated_displacement_m",
     "measured_peak_speed_m_s",
     "simulated_peak_speed_m_s",
+    "measured_peak_speed_before_step_m_s",
+    "simulated_peak_speed_before_step_m_s",
+    "measured_min_ttbos_s",
+    "simulated_min_ttbos_s",
     "simulated_step_onset_s",
     "simulated_time_to_rest_s",
     "measured_step_type",
@@ -120,8 +124,15 @@ def _simulate_trial(trial: Trial, params: ModelParams, variability=None) -> dict
         "n_steps": s["n_steps"],
         "measured_displacement_m": math.hypot(trial.final_x, trial.final_y),
         "simulated_displacement_m": s["final_com_displacement_m"],
-        "measured_peak_speed_m_s": trial.max_speed,
+        # whole trial: MaxLinMom_xf / mass (empty without that column); before the step:
+        # MaxSpeed (see Trial.max_speed)
+        "measured_peak_speed_m_s": "" if trial.peak_speed is None else trial.peak_speed,
         "simulated_peak_speed_m_s": s["peak_com_speed_m_s"],
+        "measured_peak_speed_before_step_m_s": trial.max_speed,
+        "simulated_peak_speed_before_step_m_s": s["peak_com_speed_before_step_m_s"],
+        # least time to the BoS boundary before the step (whole run without one): MinTtb
+        "measured_min_ttbos_s": trial.min_ttb,
+        "simulated_min_ttbos_s": "" if s["min_ttbos_before_step_s"] is None else s["min_ttbos_before_step_s"],
         "simulated_step_onset_s": "" if s["first_step_onset_s"] is None else s["first_step_onset_s"],
         # from push onset; empty: never at rest by the end of the 5 s run (or fell)
         "simulated_time_to_rest_s": "" if s["time_to_rest_s"] is None else s["time_to_rest_s"],
@@ -200,8 +211,47 @@ def run_validation(
     return results
 
 
+def row_outcome(row: dict) -> dict:
+    """The calibration-cost outcome (:func:`pushrecovery.calibration.cost.simulate_task`'s
+    keys) of one ``trials.csv`` row."""
+    return {
+        "stepped": bool(row["simulated_step"]),
+        "displacement": row["simulated_displacement_m"],
+        "peak_speed": row["simulated_peak_speed_m_s"],
+        "pre_step_speed": row["simulated_peak_speed_before_step_m_s"],
+        "outcome": row["simulated_outcome"],
+        "at_rest": row["simulated_time_to_rest_s"] != "",
+    }
+
+
+def _speed_errors(rows: list[dict], col: str) -> dict:
+    """MAE [m/s], correlation and count of measured vs simulated ``col`` where measured."""
+    from pushrecovery.validation.metrics import displacement_errors
+
+    kept = [r for r in rows if r["measured_" + col] != ""]
+    e = displacement_errors([r["measured_" + col] for r in kept], [r["simulated_" + col] for r in kept])
+    return {"mae_m_s": e["mae_m"], "corr": e["corr"], "n": e["n"]}
+
+
+def _ttbos_errors(rows: list[dict]) -> dict:
+    """Least time to the BoS boundary before the step, measured (``MinTtb``) against
+    simulated: MAE [s], correlation, and the medians of each where the person did and
+    did not step."""
+    from pushrecovery.validation.metrics import displacement_errors
+
+    kept = [r for r in rows if r["simulated_min_ttbos_s"] != ""]
+    e = displacement_errors([r["measured_min_ttbos_s"] for r in kept], [r["simulated_min_ttbos_s"] for r in kept])
+    out = {"mae_s": e["mae_m"], "corr": e["corr"], "n": e["n"]}
+    for name, stepped in (("stepped", 1), ("stood", 0)):
+        grp = [r for r in kept if r["measured_step"] == stepped]
+        for who in ("measured", "simulated"):
+            vals = [float(r[f"{who}_min_ttbos_s"]) for r in grp]
+            out[f"{who}_median_{name}_s"] = float(np.median(vals)) if vals else math.nan
+    return out
+
+
 def _metrics(rows: list[dict]) -> dict:
-    from pushrecovery.validation.metrics import confusion, displacement_errors, mae
+    from pushrecovery.validation.metrics import confusion, displacement_errors
 
     m = np.array([r["measured_step"] for r in rows], bool)
     s = np.array([r["simulated_step"] for r in rows], bool)
@@ -218,11 +268,9 @@ def _metrics(rows: list[dict]) -> dict:
             "brier": float(np.mean((prob - m) ** 2)) if rows else math.nan,
         },
         "final_displacement": {k: disp[k] for k in ("mae_m", "rmse_m", "corr", "n")},
-        "peak_speed": {
-            "mae_m_s": mae([r["measured_peak_speed_m_s"] for r in rows], [r["simulated_peak_speed_m_s"] for r in rows])
-            if rows
-            else math.nan
-        },
+        "peak_speed": _speed_errors(rows, "peak_speed_m_s"),
+        "peak_speed_before_step": _speed_errors(rows, "peak_speed_before_step_m_s"),
+        "min_ttbos": _ttbos_errors(rows),
         "falls": int(sum(r["simulated_outcome"] == "fell" for r in rows)),
         # recovered (no fall) but still moving at the end of the run; every person was at rest
         "not_at_rest": int(
@@ -342,6 +390,7 @@ def _fmt(v) -> str:
 
 def _report(out: Path, s: dict, rejected) -> None:
     st, fd = s["step_trigger"], s["final_displacement"]
+    ps, pb, mt = s["peak_speed"], s["peak_speed_before_step"], s["min_ttbos"]
     lines = [
         "# Validation against the human push trials",
         "",
@@ -365,10 +414,25 @@ def _report(out: Path, s: dict, rejected) -> None:
         "",
         "![displacement](displacement.png)",
         "",
+        "## Peak CoM speed and least time to the BoS boundary (all trials)",
+        "",
+        "The table's `MaxSpeed` and `MinTtb` stop at the step onset (whole trial without a step);",
+        "its whole-trial peak speed is `MaxLinMom_xf` / mass.",
+        "",
+        "| measure | MAE | r | n |",
+        "|---|---|---|---|",
+        f"| peak speed, whole trial [m/s] | {_fmt(ps['mae_m_s'])} | {_fmt(ps['corr'])} | {ps['n']} |",
+        f"| peak speed before the step [m/s] | {_fmt(pb['mae_m_s'])} | {_fmt(pb['corr'])} | {pb['n']} |",
+        f"| least TtBoS before the step [s] | {_fmt(mt['mae_s'])} | {_fmt(mt['corr'])} | {mt['n']} |",
+        "",
+        f"Median least TtBoS, people / simulation: {_fmt(mt['measured_median_stepped_s'])} / "
+        f"{_fmt(mt['simulated_median_stepped_s'])} s where the person stepped, "
+        f"{_fmt(mt['measured_median_stood_s'])} / {_fmt(mt['simulated_median_stood_s'])} s where they stood.",
+        "",
         "## By push direction",
         "",
-        "| angle | n | sensitivity | precision | accuracy | Brier | disp. MAE [m] | disp. r | peak-speed MAE [m/s] |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| angle | n | sensitivity | precision | accuracy | Brier | disp. MAE [m] | disp. r | peak-speed MAE [m/s] | before-step peak-speed MAE [m/s] |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for a, v in s["by_angle"].items():
         lines.append(
@@ -376,6 +440,7 @@ def _report(out: Path, s: dict, rejected) -> None:
             f" | {_fmt(v['step_trigger']['accuracy'])} | {_fmt(v['step_trigger']['brier'])}"
             f" | {_fmt(v['final_displacement']['mae_m'])} | "
             f"{_fmt(v['final_displacement']['corr'])} | {_fmt(v['peak_speed']['mae_m_s'])} |"
+            f" {_fmt(v['peak_speed_before_step']['mae_m_s'])} |"
         )
     lines += ["", "## Lower-limb torques within the Anderson (2007) limits (fraction of ticks)", ""]
     lines += [f"- {k}: {_fmt(v)}" for k, v in s["torque_within_limits"].items()]

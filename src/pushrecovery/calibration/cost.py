@@ -9,7 +9,14 @@ The cost of one trial is the sum of
 * ``w_displacement`` × |simulated − measured| final horizontal CoM displacement [m],
   counted only where the person or the simulation stepped (without a step both stay
   within a few centimetres and the error says nothing);
-* ``w_speed`` × |simulated − measured| peak horizontal CoM speed [m/s];
+* ``w_speed`` × |simulated − measured| peak horizontal CoM speed *before the step*
+  [m/s]: the table's ``MaxSpeed`` stops at the step onset (see
+  :attr:`~pushrecovery.data.trials.Trial.max_speed`), so the simulated peak does too (at
+  the first lift-off; the whole run without a step);
+* ``w_peak_speed`` × |simulated − measured| peak horizontal CoM speed over the whole
+  trial [m/s], where the table gives it (``MaxLinMom_xf / mass``): after a step people
+  keep moving, faster than before it (1.45 against 0.85 m/s in the one trial with a
+  CoM series);
 * ``w_fall`` if the simulation fell (or diverged) on a trial the person recovered from.
   The trial table records no falls: every measured trial counts as recovered;
 * ``w_rest`` if the simulation, not fallen, was still moving at the end of the run
@@ -68,7 +75,9 @@ class CostWeights:
         w_step: cost of one step / no-step mismatch [-].
         w_displacement: cost per metre of final CoM displacement error, over the trials
             where the person or the simulation stepped [1/m].
-        w_speed: cost per m/s of peak horizontal CoM speed error [s/m].
+        w_speed: cost per m/s of peak horizontal CoM speed error before the step [s/m].
+        w_peak_speed: cost per m/s of peak horizontal CoM speed error over the whole
+            trial [s/m] (trials whose table has ``MaxLinMom_xf``).
         w_fall: penalty for a simulated fall (or divergence) of a trial the person
             recovered from [-]; large, so that no error elsewhere pays for a fall.
         w_rest: penalty for a simulation that had not come to rest by the end of its run
@@ -78,6 +87,7 @@ class CostWeights:
     w_step: float = 1.0
     w_displacement: float = 1.0
     w_speed: float = 1.0
+    w_peak_speed: float = 1.0
     w_fall: float = 10.0
     w_rest: float = 1.0
 
@@ -137,7 +147,8 @@ def simulate_task(task: tuple) -> dict:
 
     Returns a dict with ``outcome`` (``stood``/``stepped``/``fell``/``diverged``),
     ``stepped`` (bool: at least one step), ``displacement`` (final horizontal CoM
-    displacement [m]), ``peak_speed`` (peak horizontal CoM speed [m/s]) and ``at_rest``
+    displacement [m]), ``peak_speed`` (peak horizontal CoM speed [m/s]),
+    ``pre_step_speed`` (the same up to the first lift-off [m/s]) and ``at_rest``
     (the CoM speed stayed below the rest speed from some time to the end). Characters
     are compiled once per body and process (the controller sets everything that depends
     on the parameters, foot friction included, on every run).
@@ -161,6 +172,7 @@ def simulate_task(task: tuple) -> dict:
         "stepped": bool(s["n_steps"] > 0),
         "displacement": float(s["final_com_displacement_m"]),
         "peak_speed": float(s["peak_com_speed_m_s"]),
+        "pre_step_speed": float(s["peak_com_speed_before_step_m_s"]),
         "at_rest": s["time_to_rest_s"] is not None,
         # eqs. 14-15 integrated over the run (rectangle rule at the control period)
         "angle_error": float(np.sum((rec.target - rec.angle) ** 2) * dt),  # [rad^2 s]
@@ -177,8 +189,11 @@ def trial_error(trial: Trial, outcome: dict, weights: CostWeights | None = None)
     if trial.stepped or outcome["stepped"]:
         e = abs(outcome["displacement"] - trial.final_displacement)
         cost += w.w_displacement * (e if math.isfinite(e) else 0.0)
-    e = abs(outcome["peak_speed"] - trial.max_speed)
+    e = abs(outcome["pre_step_speed"] - trial.max_speed)
     cost += w.w_speed * (e if math.isfinite(e) else 0.0)
+    if trial.peak_speed is not None:
+        e = abs(outcome["peak_speed"] - trial.peak_speed)
+        cost += w.w_peak_speed * (e if math.isfinite(e) else 0.0)
     if outcome["outcome"] in FAILED_OUTCOMES:
         cost += w.w_fall
     elif not outcome.get("at_rest", True):

@@ -69,6 +69,10 @@ REQUIRED_COLUMNS = (
     "Final_CoM_y",
 )
 
+#: Optional columns, read when present: ``MaxLinMom_xf`` (peak horizontal linear
+#: momentum [kg·m/s]).
+OPTIONAL_COLUMNS = ("MaxLinMom_xf",)
+
 #: Rows of the known series files (signals x samples).
 SERIES_ROWS = {"trial_com.csv": 3, "trial_force.csv": 1, "com_L.csv": 6, "com_M.csv": 6, "com_H.csv": 6}
 
@@ -94,7 +98,15 @@ class Trial:
         step_onset: step onset [s] from the start of the capture, ``StepFrame / 200``;
             ``None`` without a step.
         min_ttb: minimum time to the base-of-support boundary [s] (``MinTtb``).
-        max_speed: peak horizontal CoM speed [m/s] (``MaxSpeed``).
+        max_speed: peak horizontal CoM speed [m/s] (``MaxSpeed``). In a stepped trial
+            it is the peak *before the step onset*: in the one trial with a CoM series
+            (``trial_com.csv``, BAB0597A PH90_2) the speed up to ``StepFrame`` peaks at
+            0.846 m/s, the table's value, and goes on to 1.45 m/s after the step. Over
+            the table, ``MaxSpeed`` equals ``MaxLinMom_xf / mass`` in the trials without a
+            step (median ratio 1.005) and is below it in the stepped ones (median 0.67).
+        peak_speed: peak horizontal CoM speed over the whole trial [m/s],
+            ``MaxLinMom_xf / mass`` (1.44 m/s in that trial); ``None`` when the table
+            has no ``MaxLinMom_xf`` column.
         final_x, final_y: final horizontal CoM displacement [m], lab frame
             (``Final_CoM_x``, ``Final_CoM_y``).
         crossover: ``CrossoverIndex``: 1 crossover step, -1 side step, 0 no step.
@@ -119,6 +131,7 @@ class Trial:
     final_y: float
     crossover: int
     row: int = 0
+    peak_speed: float | None = None
 
     @property
     def final_displacement(self) -> float:
@@ -255,6 +268,9 @@ def _parse_row(cells: dict[str, str], row: int) -> Trial:
         final_y=_number(cells, "Final_CoM_y"),
         crossover=crossover,
         row=row,
+        peak_speed=(
+            _in_range(cells, "MaxLinMom_xf", 0.0, math.inf, "kg·m/s") / mass if "MaxLinMom_xf" in cells else None
+        ),
     )
 
 

@@ -8,6 +8,10 @@ Definitions (all documented in the README's summary table):
   foot touched the floor, or the CoM dropped below the fall height), else ``stepped``
   (at least one step), else ``stood``;
 * ``peak_com_speed_m_s``: maximum horizontal CoM speed from the push onset on;
+* ``peak_com_speed_before_step_m_s``: the same up to the first step's lift-off (the
+  whole run without a step): what the trial table's ``MaxSpeed`` measures;
+* ``min_ttbos_before_step_s``: the least time to the BoS boundary the controller recorded
+  over the same span (``null`` if it records none), like the table's ``MinTtb``;
 * ``final_com_displacement_m``: horizontal CoM displacement from push onset to the end;
 * ``time_to_rest_s``: time from push onset until the horizontal CoM speed falls below
   the rest speed for good (``null`` if never, or after a fall).
@@ -106,12 +110,18 @@ def summarize(rec: Recording, events, push, rest_speed: float) -> dict:
         outcome = "stepped"
     else:
         outcome = "stood"
+    k_step = int(np.searchsorted(rec.time, steps[0].liftoff)) if steps else rec.n
+    before = speed[: max(k_step - k0, 1)]
+    ttb = rec.extras.get("ttbos_s")
+    ttb = ttb[k0 : max(k_step, k0 + 1)] if ttb is not None else None
     rest = None if outcome in ("fell", "diverged") else time_to_rest(rec, t0, rest_speed)
     along = float(disp @ push.direction[:2]) if push is not None else 0.0
     return {
         "outcome": outcome,
         "n_steps": len(steps),
         "peak_com_speed_m_s": float(speed.max()) if speed.size else 0.0,
+        "peak_com_speed_before_step_m_s": float(before.max()) if before.size else 0.0,
+        "min_ttbos_before_step_s": float(np.min(ttb)) if ttb is not None and ttb.size else None,
         "final_com_displacement_m": float(np.hypot(*disp)),
         "final_com_displacement_x_m": float(disp[0]),
         "final_com_displacement_y_m": float(disp[1]),
