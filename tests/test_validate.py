@@ -108,3 +108,46 @@ def test_repeats_give_step_probabilities_and_their_brier_score():
     assert s["step_trigger"]["brier"] == pytest.approx(((p - 0.0) ** 2 + (q - 1.0) ** 2) / 2)
     with pytest.raises(PushRecoveryError, match="without noise"):
         run_validation(TRIALS, default_params(), repeats=2)
+
+
+def test_sway_table_on_hand_made_rows():
+    """Step rates over each cell; medians over the trials where the person stood; rows as
+    written (numbers) or read back from trials.csv (strings) give the same table."""
+    from pushrecovery.analysis.validate import sway_markdown, sway_table
+
+    def row(angle, intensity, m_step, s_step, m_speed, s_speed, m_ttb, s_ttb):
+        return {
+            "angle_deg": angle,
+            "intensity": intensity,
+            "measured_step": m_step,
+            "simulated_step": s_step,
+            "measured_peak_speed_before_step_m_s": m_speed,
+            "simulated_peak_speed_before_step_m_s": s_speed,
+            "measured_min_ttbos_s": m_ttb,
+            "simulated_min_ttbos_s": s_ttb,
+        }
+
+    rows = [
+        row(0.0, "L", 0, 0, 0.10, 0.05, 1.0, 2.0),
+        row(0.0, "L", 0, 1, 0.20, 0.07, 0.8, 1.6),
+        row(0.0, "L", 0, 0, 0.30, 0.09, 0.6, ""),  # no simulated TtBoS recorded
+        row(0.0, "L", 1, 1, 0.90, 0.50, 0.1, 0.2),  # a stepper: in the rates only
+        row(90.0, "H", 1, 1, 0.50, 0.30, 0.2, 0.4),
+    ]
+    table = sway_table(rows)
+    assert [(c["angle_deg"], c["intensity"], c["n"], c["n_stood"]) for c in table] == [
+        (0.0, "L", 4, 3),
+        (90.0, "H", 1, 0),
+    ]
+    lat = table[0]
+    assert (lat["step_rate_measured"], lat["step_rate_simulated"]) == (0.25, 0.5)
+    assert lat["speed_before_step_measured_m_s"] == pytest.approx(0.20)
+    assert lat["speed_before_step_simulated_m_s"] == pytest.approx(0.07)
+    assert lat["min_ttbos_measured_s"] == pytest.approx(0.8)
+    assert lat["min_ttbos_simulated_s"] == pytest.approx(1.8)  # median of the two recorded
+    assert table[1]["speed_before_step_measured_m_s"] is None  # no one stood
+    as_read = [{k: (str(v) if not isinstance(v, str) else v) for k, v in r.items()} for r in rows]
+    assert sway_table(as_read) == table
+    lines = sway_markdown(table)
+    assert len(lines) == 4 and "| 0 | L | 4 | 0.25 / 0.50 | 3 | 0.200 / 0.070 | 0.800 / 1.800 |" in lines
+    assert "n/a / n/a" in lines[3]

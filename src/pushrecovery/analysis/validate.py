@@ -250,6 +250,65 @@ def _ttbos_errors(rows: list[dict]) -> dict:
     return out
 
 
+def sway_table(rows: list[dict]) -> list[dict]:
+    """How far bodies sway before they step, people against the simulation.
+
+    One entry per push direction and intensity present in ``rows`` (``trials.csv`` rows,
+    as written or as read back as strings): ``angle_deg``, ``intensity``, ``n``, the step
+    rates ``step_rate_measured`` / ``step_rate_simulated`` over the cell, ``n_stood`` (the
+    person stood), and over those the medians of the peak CoM speed before the step
+    (``speed_before_step_measured_m_s`` / ``_simulated_m_s``: ``MaxSpeed`` and the
+    simulation's) and of the least time to the BoS boundary (``min_ttbos_measured_s`` /
+    ``_simulated_s``: ``MinTtb`` and the simulation's); ``None`` where no one stood.
+    A body that resists a push more than people sways less: a lower speed and a longer
+    TtBoS, and it needs a higher step threshold T to step as often as they do.
+    """
+
+    def med(group: list[dict], col: str) -> float | None:
+        vals = [float(r[col]) for r in group if r[col] != ""]
+        return float(np.median(vals)) if vals else None
+
+    out = []
+    for a in sorted({float(r["angle_deg"]) for r in rows}):
+        for intensity in "LMH":
+            cell = [r for r in rows if float(r["angle_deg"]) == a and r["intensity"] == intensity]
+            if not cell:
+                continue
+            stood = [r for r in cell if int(r["measured_step"]) == 0]
+            out.append(
+                {
+                    "angle_deg": a,
+                    "intensity": intensity,
+                    "n": len(cell),
+                    "step_rate_measured": sum(int(r["measured_step"]) for r in cell) / len(cell),
+                    "step_rate_simulated": sum(int(r["simulated_step"]) for r in cell) / len(cell),
+                    "n_stood": len(stood),
+                    "speed_before_step_measured_m_s": med(stood, "measured_peak_speed_before_step_m_s"),
+                    "speed_before_step_simulated_m_s": med(stood, "simulated_peak_speed_before_step_m_s"),
+                    "min_ttbos_measured_s": med(stood, "measured_min_ttbos_s"),
+                    "min_ttbos_simulated_s": med(stood, "simulated_min_ttbos_s"),
+                }
+            )
+    return out
+
+
+def sway_markdown(table: list[dict]) -> list[str]:
+    """:func:`sway_table` as the lines of a Markdown table."""
+    lines = [
+        "| angle | intensity | n | step rate people / sim | n stood | speed before the step [m/s] people / sim"
+        " | least TtBoS [s] people / sim |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for c in table:
+        lines.append(
+            f"| {c['angle_deg']:g} | {c['intensity']} | {c['n']} | {c['step_rate_measured']:.2f} / "
+            f"{c['step_rate_simulated']:.2f} | {c['n_stood']} | {_fmt(c['speed_before_step_measured_m_s'])} / "
+            f"{_fmt(c['speed_before_step_simulated_m_s'])} | {_fmt(c['min_ttbos_measured_s'])} / "
+            f"{_fmt(c['min_ttbos_simulated_s'])} |"
+        )
+    return lines
+
+
 def _metrics(rows: list[dict]) -> dict:
     from pushrecovery.validation.metrics import confusion, displacement_errors
 
@@ -289,6 +348,7 @@ def summarize(results: list[dict], params: ModelParams) -> dict:
     for r in rows:
         by_angle[f"{r['angle_deg']:g}"].append(r)
     out["by_angle"] = {a: _metrics(v) for a, v in sorted(by_angle.items(), key=lambda kv: float(kv[0]))}
+    out["sway"] = sway_table(rows)
     tot = {ex: [0, 0.0] for ex in EXERTIONS}
     for r in results:
         for ex, (n, w) in r["within"].items():
@@ -442,6 +502,14 @@ def _report(out: Path, s: dict, rejected) -> None:
             f"{_fmt(v['final_displacement']['corr'])} | {_fmt(v['peak_speed']['mae_m_s'])} |"
             f" {_fmt(v['peak_speed_before_step']['mae_m_s'])} |"
         )
+    lines += [
+        "",
+        "## Sway before the step, by direction and intensity",
+        "",
+        "Medians over the trials where the person stood; step rates over all trials of the cell.",
+        "",
+        *sway_markdown(s.get("sway", [])),
+    ]
     lines += ["", "## Lower-limb torques within the Anderson (2007) limits (fraction of ticks)", ""]
     lines += [f"- {k}: {_fmt(v)}" for k, v in s["torque_within_limits"].items()]
     lines += ["", "Limit surfaces T(θ, ω) with every 10th simulated tick (green under, red over):", ""]
