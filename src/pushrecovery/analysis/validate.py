@@ -224,12 +224,24 @@ def row_outcome(row: dict) -> dict:
     }
 
 
-def _speed_errors(rows: list[dict], col: str) -> dict:
-    """MAE [m/s], correlation and count of measured vs simulated ``col`` where measured."""
+def _paired_errors(rows: list[dict], col: str) -> dict:
+    """:func:`~pushrecovery.validation.metrics.displacement_errors` of measured vs
+    simulated ``col`` over the rows that have both (``""``: not measured / not recorded)."""
     from pushrecovery.validation.metrics import displacement_errors
 
-    kept = [r for r in rows if r["measured_" + col] != ""]
-    e = displacement_errors([r["measured_" + col] for r in kept], [r["simulated_" + col] for r in kept])
+    kept = [r for r in rows if r["measured_" + col] != "" and r["simulated_" + col] != ""]
+    return displacement_errors([r["measured_" + col] for r in kept], [r["simulated_" + col] for r in kept])
+
+
+def _median(rows: list[dict], col: str) -> float | None:
+    """Median of ``col`` over the rows where it is not empty; ``None`` if none is."""
+    vals = [float(r[col]) for r in rows if r[col] != ""]
+    return float(np.median(vals)) if vals else None
+
+
+def _speed_errors(rows: list[dict], col: str) -> dict:
+    """MAE [m/s], correlation and count of measured vs simulated ``col`` where measured."""
+    e = _paired_errors(rows, col)
     return {"mae_m_s": e["mae_m"], "corr": e["corr"], "n": e["n"]}
 
 
@@ -237,16 +249,14 @@ def _ttbos_errors(rows: list[dict]) -> dict:
     """Least time to the BoS boundary before the step, measured (``MinTtb``) against
     simulated: MAE [s], correlation, and the medians of each where the person did and
     did not step."""
-    from pushrecovery.validation.metrics import displacement_errors
-
-    kept = [r for r in rows if r["simulated_min_ttbos_s"] != ""]
-    e = displacement_errors([r["measured_min_ttbos_s"] for r in kept], [r["simulated_min_ttbos_s"] for r in kept])
+    e = _paired_errors(rows, "min_ttbos_s")
     out = {"mae_s": e["mae_m"], "corr": e["corr"], "n": e["n"]}
+    kept = [r for r in rows if r["simulated_min_ttbos_s"] != ""]
     for name, stepped in (("stepped", 1), ("stood", 0)):
         grp = [r for r in kept if r["measured_step"] == stepped]
         for who in ("measured", "simulated"):
-            vals = [float(r[f"{who}_min_ttbos_s"]) for r in grp]
-            out[f"{who}_median_{name}_s"] = float(np.median(vals)) if vals else math.nan
+            m = _median(grp, f"{who}_min_ttbos_s")
+            out[f"{who}_median_{name}_s"] = math.nan if m is None else m
     return out
 
 
@@ -263,11 +273,6 @@ def sway_table(rows: list[dict]) -> list[dict]:
     A body that resists a push more than people sways less: a lower speed and a longer
     TtBoS, and it needs a higher step threshold T to step as often as they do.
     """
-
-    def med(group: list[dict], col: str) -> float | None:
-        vals = [float(r[col]) for r in group if r[col] != ""]
-        return float(np.median(vals)) if vals else None
-
     out = []
     for a in sorted({float(r["angle_deg"]) for r in rows}):
         for intensity in "LMH":
@@ -283,10 +288,10 @@ def sway_table(rows: list[dict]) -> list[dict]:
                     "step_rate_measured": sum(int(r["measured_step"]) for r in cell) / len(cell),
                     "step_rate_simulated": sum(int(r["simulated_step"]) for r in cell) / len(cell),
                     "n_stood": len(stood),
-                    "speed_before_step_measured_m_s": med(stood, "measured_peak_speed_before_step_m_s"),
-                    "speed_before_step_simulated_m_s": med(stood, "simulated_peak_speed_before_step_m_s"),
-                    "min_ttbos_measured_s": med(stood, "measured_min_ttbos_s"),
-                    "min_ttbos_simulated_s": med(stood, "simulated_min_ttbos_s"),
+                    "speed_before_step_measured_m_s": _median(stood, "measured_peak_speed_before_step_m_s"),
+                    "speed_before_step_simulated_m_s": _median(stood, "simulated_peak_speed_before_step_m_s"),
+                    "min_ttbos_measured_s": _median(stood, "measured_min_ttbos_s"),
+                    "min_ttbos_simulated_s": _median(stood, "simulated_min_ttbos_s"),
                 }
             )
     return out
@@ -508,7 +513,7 @@ def _report(out: Path, s: dict, rejected) -> None:
         "",
         "Medians over the trials where the person stood; step rates over all trials of the cell.",
         "",
-        *sway_markdown(s.get("sway", [])),
+        *sway_markdown(s["sway"]),
     ]
     lines += ["", "## Lower-limb torques within the Anderson (2007) limits (fraction of ticks)", ""]
     lines += [f"- {k}: {_fmt(v)}" for k, v in s["torque_within_limits"].items()]

@@ -69,10 +69,6 @@ REQUIRED_COLUMNS = (
     "Final_CoM_y",
 )
 
-#: Optional columns, read when present: ``MaxLinMom_xf`` (peak horizontal linear
-#: momentum [kg·m/s]).
-OPTIONAL_COLUMNS = ("MaxLinMom_xf",)
-
 #: Rows of the known series files (signals x samples).
 SERIES_ROWS = {"trial_com.csv": 3, "trial_force.csv": 1, "com_L.csv": 6, "com_M.csv": 6, "com_H.csv": 6}
 

@@ -110,10 +110,12 @@ def summarize(rec: Recording, events, push, rest_speed: float) -> dict:
         outcome = "stepped"
     else:
         outcome = "stood"
+    # up to the first lift-off (at least the push-onset tick), the span of MaxSpeed / MinTtb
     k_step = int(np.searchsorted(rec.time, steps[0].liftoff)) if steps else rec.n
-    before = speed[: max(k_step - k0, 1)]
+    before_step = slice(k0, max(k_step, k0 + 1))
+    before = speed[: before_step.stop - k0]
     ttb = rec.extras.get("ttbos_s")
-    ttb = ttb[k0 : max(k_step, k0 + 1)] if ttb is not None else None
+    ttb = ttb[before_step] if ttb is not None else None
     rest = None if outcome in ("fell", "diverged") else time_to_rest(rec, t0, rest_speed)
     along = float(disp @ push.direction[:2]) if push is not None else 0.0
     return {
