@@ -261,11 +261,15 @@ def build_parser() -> argparse.ArgumentParser:
     )
     c.add_argument(
         "--weights",
-        help="cost weights, e.g. w_rest=0,w_step=2 (model stage: w_step, w_displacement, w_speed, w_peak_speed, w_fall, "
-        "w_rest; joint stage: w_angle, h_angle, w_effort, h_effort, w_fall)",
+        help="cost weights, e.g. w_rest=0,w_step=2 (model stage: w_step, w_displacement, w_speed, w_peak_speed, "
+        "w_trajectory, w_onset, w_fall, w_rest; joint stage: w_angle, h_angle, w_effort, h_effort, w_fall)",
     )
     c.add_argument("--max-trials", type=int, default=10, help="trials drawn from the calibration subjects (default 10)")
     c.add_argument("--val-fraction", type=float, default=0.3, help="fraction of subjects held out (default 0.3)")
+    c.add_argument(
+        "--holdout",
+        help="subjects held out, comma-separated (instead of a seeded draw of --val-fraction of them)",
+    )
     c.add_argument("--seed", type=int, default=0, help="seeds the split, the trial draw and the optimizer")
     c.add_argument(
         "--optimizer",
@@ -364,12 +368,14 @@ def _cmd_sweep(args) -> int:
 
 def _cmd_validate(args) -> int:
     from pushrecovery.analysis.validate import run_validation, summarize, write_validation
+    from pushrecovery.data.series import COM_FILE, FORCE_FILE, attach_series
     from pushrecovery.data.trials import default_data_dir, load_trials
     from pushrecovery.io.run_folder import check_writable
-    from pushrecovery.validation.trajectories import COM_FILE, FORCE_FILE, compare_trajectory
+    from pushrecovery.validation.trajectories import compare_trajectory
 
     path = Path(args.trials) if args.trials else default_data_dir()
     trials, rejected = load_trials(path, strict=False)
+    trials = attach_series(trials, path)
     every = trials  # the trajectory figure's trial is found in the whole table
     for row, why in rejected:
         print(f"pushrecovery: row {row} of {path} not simulated: {why}", file=sys.stderr)
@@ -418,12 +424,27 @@ def _cmd_validate(args) -> int:
     return 0
 
 
+def _holdout_split(trials, text: str, path) -> tuple[list, list]:
+    """(calibration, held-out) trials of ``--holdout A,B``: named subjects held out."""
+    wanted = {x.strip() for x in text.split(",") if x.strip()}
+    subjects = {t.subject for t in trials}
+    if not wanted:
+        raise PushRecoveryError(f"--holdout {text!r}: name at least one subject")
+    unknown = wanted - subjects
+    if unknown:
+        raise PushRecoveryError(f"--holdout: unknown subject(s) {', '.join(sorted(unknown))} in {path}")
+    if wanted == subjects:
+        raise PushRecoveryError(f"--holdout names all {len(subjects)} subjects: leave at least one to calibrate on")
+    return [t for t in trials if t.subject not in wanted], [t for t in trials if t.subject in wanted]
+
+
 def _cmd_calibrate(args) -> int:
 
     from pushrecovery.calibration.cost import CostWeights, DaskEvaluator, JointStageWeights, LocalEvaluator
     from pushrecovery.calibration.optimize import calibrate, check_bounds, write_history_plot
     from pushrecovery.data.scenario import trial_sim_config
-    from pushrecovery.data.trials import default_data_dir, load_trials, stratified_sample, subject_split
+    from pushrecovery.data.series import attach_series
+    from pushrecovery.data.trials import calibration_sample, default_data_dir, load_trials, subject_split
     from pushrecovery.errors import check_choice
     from pushrecovery.io.run_folder import check_writable
     from pushrecovery.params import ModelParams, write_params
@@ -449,11 +470,15 @@ def _cmd_calibrate(args) -> int:
     trials, rejected = load_trials(path, strict=False)
     for row, why in rejected:
         print(f"pushrecovery: row {row} of {path} not used: {why}", file=sys.stderr)
-    cal, val = subject_split(trials, args.val_fraction, seed=args.seed)
+    trials = attach_series(trials, path)
+    if args.holdout is not None:
+        cal, val = _holdout_split(trials, args.holdout, path)
+    else:
+        cal, val = subject_split(trials, args.val_fraction, seed=args.seed)
     pool = [t for t in cal if t.angle in angles]
     if not pool:
         raise PushRecoveryError(f"no calibration trial at angles {sorted(angles)}")
-    chosen = stratified_sample(pool, args.max_trials, seed=args.seed)
+    chosen = calibration_sample(pool, args.max_trials, seed=args.seed)
     bounds = check_bounds(names, _parse_bounds(args.bounds or "", names))
     base = params_argument(args.params)
     out = Path(args.out)
@@ -486,6 +511,9 @@ def _cmd_calibrate(args) -> int:
         f"calibration subjects: {', '.join(sorted({t.subject for t in cal}))}\n"
         f"held-out subjects: {', '.join(sorted({t.subject for t in val}))}"
     )
+    with_series = [f"{t.subject}/{t.push_name}" for t in chosen if t.series is not None]
+    if with_series:
+        header += f"\nvelocity-trajectory and step-onset terms on (measured series): {', '.join(with_series)}"
     write_params(result.params, out / "params.toml", header=header)
     write_history_plot(result, out / "history.png")
     (out / "calibration.json").write_text(
@@ -501,6 +529,8 @@ def _cmd_calibrate(args) -> int:
                 "seed": args.seed,
                 "weights": {k: float(v) for k, v in vars(weights).items()},
                 "trials": [f"{t.subject}/{t.push_name}" for t in chosen],
+                # their measured series inform the velocity-trajectory and step-onset terms
+                "series_trials": [f"{t.subject}/{t.push_name}" for t in chosen if t.series is not None],
                 "calibration_subjects": sorted({t.subject for t in cal}),
                 "validation_subjects": sorted({t.subject for t in val}),
             },

@@ -71,7 +71,10 @@ ROW_COLUMNS = (
     "simulated_peak_speed_before_step_m_s",
     "measured_min_ttbos_s",
     "simulated_min_ttbos_s",
+    "measured_step_onset_s",
     "simulated_step_onset_s",
+    "velocity_rms_error_m_s",
+    "step_onset_error_s",
     "simulated_time_to_rest_s",
     "measured_step_type",
     "simulated_step_type",
@@ -95,7 +98,7 @@ def _simulate_trial(trial: Trial, params: ModelParams, variability=None) -> dict
     from pushrecovery.api import simulate
     from pushrecovery.body.character import make_character
     from pushrecovery.body.joints import DOF_NAMES
-    from pushrecovery.data.scenario import trial_scenario, trial_sim_config
+    from pushrecovery.data.scenario import run_series_errors, trial_scenario, trial_sim_config
     from pushrecovery.validation.torque_limits import check_recording
 
     scen = trial_scenario(trial, sim=trial_sim_config(), params=params)
@@ -107,6 +110,11 @@ def _simulate_trial(trial: Trial, params: ModelParams, variability=None) -> dict
     r = simulate(scen, character=ch)
     s, rec = r.summary, r.recording
     kinds = s.get("step_kinds", [])
+    series = run_series_errors(trial, rec, s) or {}  # trials with a measured series only
+    # the measured step onset on the simulated one's clock (from the pulse's start)
+    target_onset = None
+    if trial.series is not None and trial.series.step_onset is not None:
+        target_onset = trial.series.step_onset + series["onset_lag"]
     row = {
         "subject": trial.subject,
         "sc_index": trial.sc_index,  # with subject and push_name, identifies the trial
@@ -133,7 +141,12 @@ def _simulate_trial(trial: Trial, params: ModelParams, variability=None) -> dict
         # least time to the BoS boundary before the step (whole run without one): MinTtb
         "measured_min_ttbos_s": trial.min_ttb,
         "simulated_min_ttbos_s": "" if s["min_ttbos_before_step_s"] is None else s["min_ttbos_before_step_s"],
+        # from the push's start; measured only where a force series gives it
+        "measured_step_onset_s": "" if target_onset is None else target_onset,
         "simulated_step_onset_s": "" if s["first_step_onset_s"] is None else s["first_step_onset_s"],
+        # RMS CoM velocity error over time against the measured series (eqs. 16-17)
+        "velocity_rms_error_m_s": series.get("velocity_rms", ""),
+        "step_onset_error_s": "" if series.get("step_onset_error") is None else series["step_onset_error"],
         # from push onset; empty: never at rest by the end of the 5 s run (or fell)
         "simulated_time_to_rest_s": "" if s["time_to_rest_s"] is None else s["time_to_rest_s"],
         "measured_step_type": {1: "crossover", -1: "side", 0: ""}[trial.crossover],
@@ -221,6 +234,9 @@ def row_outcome(row: dict) -> dict:
         "pre_step_speed": row["simulated_peak_speed_before_step_m_s"],
         "outcome": row["simulated_outcome"],
         "at_rest": row["simulated_time_to_rest_s"] != "",
+        # trials.csv of older versions have no series columns
+        "velocity_rms": None if row.get("velocity_rms_error_m_s", "") == "" else float(row["velocity_rms_error_m_s"]),
+        "step_onset_error": None if row.get("step_onset_error_s", "") == "" else float(row["step_onset_error_s"]),
     }
 
 
@@ -365,6 +381,17 @@ def summarize(results: list[dict], params: ModelParams) -> dict:
         float(np.mean([r["measured_step_type"] == r["simulated_step_type"] for r in both])) if both else math.nan
     )
     out["crossover_agreement_n"] = len(both)
+    # trials with a measured CoM/force series: the velocity-trajectory and onset errors
+    out["series_trials"] = [
+        {
+            "trial": f"{r['subject']} {r['push_name']}",
+            "velocity_rms_error_m_s": r["velocity_rms_error_m_s"],
+            "measured_step_onset_s": r["measured_step_onset_s"] if r["measured_step_onset_s"] != "" else None,
+            "simulated_step_onset_s": r["simulated_step_onset_s"] if r["simulated_step_onset_s"] != "" else None,
+        }
+        for r in rows
+        if r["velocity_rms_error_m_s"] != ""
+    ]
     out["a_push"] = params.a_PUSH
     return out
 
@@ -550,6 +577,15 @@ def _report(out: Path, s: dict, rejected) -> None:
             f"{tr['rms_difference_m']:.3f} m. SPM{{t}} one-sample test against the measured curve: {verdict}{where}.",
             "",
             "![trajectory](trajectory.png)",
+        ]
+    for st in s.get("series_trials", []):
+        ms, ss = st["measured_step_onset_s"], st["simulated_step_onset_s"]
+        lines += [
+            "",
+            f"{st['trial']} as a table trial (fitted push): RMS CoM velocity error over time against its measured "
+            f"series {st['velocity_rms_error_m_s']:.3f} m/s (the calibration's eqs. 16-17 term); step onset after the "
+            f"push's start: measured {_fmt(ms)} s (its force series' onset plus the simulated pulse's rise to 5 % "
+            f"of its peak), simulated {_fmt(ss)} s.",
         ]
     if rejected:
         lines += ["", "## Rows not simulated", ""] + [f"- row {r}: {why}" for r, why in rejected]

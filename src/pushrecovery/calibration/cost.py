@@ -17,6 +17,13 @@ The cost of one trial is the sum of
   trial [m/s], where the table gives it (``MaxLinMom_xf / mass``): after a step people
   keep moving, faster than before it (1.45 against 0.85 m/s in the one trial with a
   CoM series);
+* where the trial has a measured CoM and force series (``Trial.series``,
+  :mod:`pushrecovery.data.series`; in the shared data one trial, BAB0597A PH90_2):
+  ``w_trajectory`` × the root-mean-square |v_sim(t) − v_meas(t)| of the horizontal CoM
+  velocity over the series' window from the push onset [m/s] (the paper's eqs. 16–17,
+  as a mean over the window), and ``w_onset`` × |simulated − measured| step onset from
+  the push onset [s] where both stepped (the table alone cannot give a step onset:
+  ``StepFrame`` counts from the capture start);
 * ``w_fall`` if the simulation fell (or diverged) on a trial the person recovered from.
   The trial table records no falls: every measured trial counts as recovered;
 * ``w_rest`` if the simulation, not fallen, was still moving at the end of the run
@@ -78,6 +85,10 @@ class CostWeights:
         w_speed: cost per m/s of peak horizontal CoM speed error before the step [s/m].
         w_peak_speed: cost per m/s of peak horizontal CoM speed error over the whole
             trial [s/m] (trials whose table has ``MaxLinMom_xf``).
+        w_trajectory: cost per m/s of RMS CoM velocity error over time, on trials
+            with a measured series [s/m].
+        w_onset: cost per second of step onset error, on trials with a measured series
+            where both stepped [1/s].
         w_fall: penalty for a simulated fall (or divergence) of a trial the person
             recovered from [-]; large, so that no error elsewhere pays for a fall.
         w_rest: penalty for a simulation that had not come to rest by the end of its run
@@ -88,6 +99,8 @@ class CostWeights:
     w_displacement: float = 1.0
     w_speed: float = 1.0
     w_peak_speed: float = 1.0
+    w_trajectory: float = 1.0
+    w_onset: float = 1.0
     w_fall: float = 10.0
     w_rest: float = 1.0
 
@@ -148,14 +161,16 @@ def simulate_task(task: tuple) -> dict:
     Returns a dict with ``outcome`` (``stood``/``stepped``/``fell``/``diverged``),
     ``stepped`` (bool: at least one step), ``displacement`` (final horizontal CoM
     displacement [m]), ``peak_speed`` (peak horizontal CoM speed [m/s]),
-    ``pre_step_speed`` (the same up to the first lift-off [m/s]) and ``at_rest``
-    (the CoM speed stayed below the rest speed from some time to the end). Characters
+    ``pre_step_speed`` (the same up to the first lift-off [m/s]), ``at_rest``
+    (the CoM speed stayed below the rest speed from some time to the end) and, for a
+    trial with a measured series, ``velocity_rms`` [m/s] and ``step_onset_error`` [s]
+    (:func:`pushrecovery.data.scenario.run_series_errors`). Characters
     are compiled once per body and process (the controller sets everything that depends
     on the parameters, foot friction included, on every run).
     """
     from pushrecovery.api import simulate
     from pushrecovery.body.character import make_character
-    from pushrecovery.data.scenario import trial_scenario
+    from pushrecovery.data.scenario import run_series_errors, trial_scenario
 
     trial, params, sim = task
     scen = trial_scenario(trial, sim=sim, params=params)
@@ -167,7 +182,7 @@ def simulate_task(task: tuple) -> dict:
     s, rec = res.summary, res.recording
     dt = rec.dt or 0.0
     mgh = scen.body.mass * 9.81 * scen.body.height
-    return {
+    out = {
         "outcome": s["outcome"],
         "stepped": bool(s["n_steps"] > 0),
         "displacement": float(s["final_com_displacement_m"]),
@@ -178,6 +193,10 @@ def simulate_task(task: tuple) -> dict:
         "angle_error": float(np.sum((rec.target - rec.angle) ** 2) * dt),  # [rad^2 s]
         "effort": float(np.sum((rec.torque / mgh) ** 2) * dt),  # [s]
     }
+    series = run_series_errors(trial, rec, s)
+    if series is not None:
+        out.update(series)
+    return out
 
 
 def trial_error(trial: Trial, outcome: dict, weights: CostWeights | None = None) -> float:
@@ -194,6 +213,10 @@ def trial_error(trial: Trial, outcome: dict, weights: CostWeights | None = None)
     if trial.peak_speed is not None:
         e = abs(outcome["peak_speed"] - trial.peak_speed)
         cost += w.w_peak_speed * (e if math.isfinite(e) else 0.0)
+    if trial.series is not None and outcome.get("velocity_rms") is not None:
+        cost += w.w_trajectory * outcome["velocity_rms"]
+        if outcome.get("step_onset_error") is not None:
+            cost += w.w_onset * outcome["step_onset_error"]
     if outcome["outcome"] in FAILED_OUTCOMES:
         cost += w.w_fall
     elif not outcome.get("at_rest", True):

@@ -121,6 +121,29 @@ def trial_scenario(trial: Trial, sim=None, params=None):
     )
 
 
+def run_series_errors(trial: Trial, recording, summary: dict) -> dict | None:
+    """A trial run against the trial's measured series (``trial.series``), or ``None``
+    where it has none: :func:`pushrecovery.data.series.series_errors` with the push
+    onset taken as on the measured force (its first sample above 5 % of the peak) and
+    the step onset from it; ``onset_lag`` [s] is that onset's time after the start of
+    the simulated pulse."""
+    from pushrecovery.data.series import onset_offset, series_errors
+
+    if trial.series is None:
+        return None
+    lag = onset_offset(power_sine_profile(trial.area_ratio), trial.duration)
+    step = summary.get("first_step_onset_s")
+    out = series_errors(
+        trial.series,
+        recording.time,
+        recording.com_vel,
+        PUSH_START + lag,
+        None if step is None else step - lag,
+    )
+    out["onset_lag"] = lag  # [s] from the simulated pulse's start to its 5 % crossing
+    return out
+
+
 def _family(ratio: float) -> dict[str, Profile]:
     return {
         "power-sine": power_sine_profile(ratio),

@@ -31,13 +31,17 @@ import csv
 import math
 import os
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from pushrecovery.body import anthropometry as A
 from pushrecovery.errors import PushRecoveryError
+
+if TYPE_CHECKING:
+    from pushrecovery.data.series import SeriesTarget
 
 TRIALS_FILE = "trials.csv"
 CAPTURE_RATE = 200.0  #: motion-capture rate of StepFrame and the series [Hz]
@@ -107,6 +111,9 @@ class Trial:
             (``Final_CoM_x``, ``Final_CoM_y``).
         crossover: ``CrossoverIndex``: 1 crossover step, -1 side step, 0 no step.
         row: 1-based data row of the table (0: not from a table).
+        series: what the trial's measured CoM and force series give (velocity over
+            time, step onset from the push onset), where the data hold them
+            (:func:`pushrecovery.data.series.attach_series`); ``None`` otherwise.
     """
 
     subject: str
@@ -128,6 +135,7 @@ class Trial:
     crossover: int
     row: int = 0
     peak_speed: float | None = None
+    series: SeriesTarget | None = field(default=None, compare=False)
 
     @property
     def final_displacement(self) -> float:
@@ -443,3 +451,16 @@ def stratified_sample(trials: list[Trial], n: int, seed: int) -> list[Trial]:
             turn[a] += 1
             want = not want
     return out
+
+
+def calibration_sample(trials: list[Trial], n: int, seed: int) -> list[Trial]:
+    """``n`` calibration trials: those with a measured series (``Trial.series``) first,
+    since they alone inform the cost's velocity-trajectory and step-onset terms, then
+    :func:`stratified_sample` of the others for the rest."""
+    if n < 1:
+        raise PushRecoveryError(f"sample size {n!r}: must be at least 1")
+    first = [t for t in trials if t.series is not None][:n]
+    rest = [t for t in trials if t.series is None]
+    if len(first) == n or not rest:
+        return first
+    return first + stratified_sample(rest, n - len(first), seed)

@@ -1,11 +1,9 @@
 """CoM trajectory of the one trial with a measured force series, measured vs simulated
 (paper Figs. 11-12).
 
-The data hold one trial with both its CoM (``trial_com.csv``, 3 rows x, y, z [m], y the
-push direction) and its push force (``trial_force.csv``) at 200 Hz. Its subject is not
-named in the files; :func:`identify_trial` finds its table row by the push's peak force
-and impulse and the CoM's final travel (for the shared data: BAB0597A PH90_2, a 1.74 m /
-68.2 kg subject, peak 148.4 vs 148.7 N, impulse 40.3 vs 40.5 N·s).
+The data hold one trial with both its CoM (``trial_com.csv``) and its push force
+(``trial_force.csv``) at 200 Hz; :mod:`pushrecovery.data.series` reads them and finds
+the trial's table row (for the shared data: BAB0597A PH90_2).
 
 The simulation pushes that subject's body with the *measured* force series (not a fitted
 shape), from behind (90 deg). A single person gives a single curve; the simulation gives
@@ -27,80 +25,22 @@ from __future__ import annotations
 
 import math
 import tempfile
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
-from pushrecovery.data.trials import CAPTURE_RATE, Trial, load_series
+from pushrecovery.data.series import (
+    ONSET_FRACTION,
+    MeasuredTrajectory,
+    identify_trial,
+    measured_trajectory,
+)
+from pushrecovery.data.trials import CAPTURE_RATE, Trial
 from pushrecovery.errors import PushRecoveryError, check_range
 from pushrecovery.validation.metrics import new_figure, spm_result
 
-COM_FILE, FORCE_FILE = "trial_com.csv", "trial_force.csv"
-ONSET_FRACTION = 0.05  #: the push starts where the force first exceeds this fraction of its peak
 SPREAD = {"angle_deg": 5.0, "height_m": 0.03, "force_scale": 0.05}  #: s.d. of the push variations
-
-
-@dataclass(frozen=True)
-class MeasuredTrajectory:
-    """The measured series, from the push onset.
-
-    Attributes:
-        time: (N,) [s] from the onset.
-        displacement: (N,) CoM displacement along the push (+y) from its onset value [m].
-        onset: onset time in the series [s].
-        peak_force, impulse: of the force series [N], [N·s].
-        final_displacement: horizontal CoM travel, last sample minus onset [m].
-        force: (M,) the whole measured force series [N] at 200 Hz.
-    """
-
-    time: np.ndarray
-    displacement: np.ndarray
-    onset: float
-    peak_force: float
-    impulse: float
-    final_displacement: float
-    force: np.ndarray
-
-
-def measured_trajectory(data_dir: str | Path) -> MeasuredTrajectory:
-    """Read ``trial_com.csv`` and ``trial_force.csv`` of ``data_dir`` (see module doc)."""
-    root = Path(data_dir)
-    com = load_series(root / COM_FILE)  # (3, N)
-    force = load_series(root / FORCE_FILE)[0]
-    peak = float(force.max())
-    if not peak > 0:
-        raise PushRecoveryError(f"{root / FORCE_FILE}: the force series has no positive value")
-    k0 = int(np.argmax(force > ONSET_FRACTION * peak))
-    t = np.arange(com.shape[1]) / CAPTURE_RATE
-    onset = k0 / CAPTURE_RATE
-    impulse = float(np.trapezoid(np.clip(force, 0.0, None), dx=1.0 / CAPTURE_RATE))
-    xy = com[:2, k0:] - com[:2, k0 : k0 + 1]
-    return MeasuredTrajectory(
-        time=t[k0:] - onset,
-        displacement=xy[1].copy(),
-        onset=onset,
-        peak_force=peak,
-        impulse=impulse,
-        final_displacement=float(np.hypot(*xy[:, -1])),
-        force=force,
-    )
-
-
-def identify_trial(trials: list[Trial], measured: MeasuredTrajectory) -> Trial:
-    """The table row of the series: least relative error over peak force, impulse and
-    final CoM displacement (each normalised by the measured value)."""
-    if not trials:
-        raise PushRecoveryError("no trials to match the CoM series against")
-
-    def err(t: Trial) -> float:
-        return (
-            ((t.peak_force - measured.peak_force) / measured.peak_force) ** 2
-            + ((t.impulse - measured.impulse) / measured.impulse) ** 2
-            + ((t.final_displacement - measured.final_displacement) / max(measured.final_displacement, 1e-6)) ** 2
-        )
-
-    return min(trials, key=err)
 
 
 def simulated_trajectories(
