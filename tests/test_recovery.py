@@ -311,3 +311,17 @@ def test_closing_step_brings_the_feet_back_under_the_body(character, angle):
     assert s["outcome"] == "stepped" and s["time_to_rest_s"] is not None
     feet = r.recording.foot_pos[-1]
     assert np.hypot(*(feet[0, :2] - feet[1, :2])) < 0.15 * 1.70
+
+
+def test_softer_ankles_before_the_first_step_let_the_body_sway_more(character):
+    """``ankle_damping_before_step`` scales only the stance ankles' damping before any
+    step: the low side push (which the defaults absorb) sways the body faster with
+    less of it, and a value of 1 is the paper's controller, bit for bit."""
+    base = default_params()
+    same = _run(0.0, LOW, character, params=dataclasses.replace(base, ankle_damping_before_step=1.0))
+    ref = _run(0.0, LOW, character, params=base)
+    assert np.array_equal(same.recording.com, ref.recording.com)
+    soft = _run(0.0, LOW, character, params=dataclasses.replace(base, ankle_damping_before_step=0.3))
+    assert ref.summary["n_steps"] == 0
+    assert soft.summary["peak_com_speed_before_step_m_s"] > 1.2 * ref.summary["peak_com_speed_before_step_m_s"]
+    assert soft.summary["outcome"] in ("stood", "stepped")  # no fall

@@ -60,6 +60,7 @@ class ModelParams:
     capture_margin: float = 0.05
     capture_margin_side: float = 0.2
     closing_distance: float = 0.6
+    ankle_damping_before_step: float = 1.0
     kp_waist: float = 700.0
     kd_waist: float = 80.0
     kp_hip: float = 700.0
@@ -164,6 +165,9 @@ BOUNDS: dict[str, Bound] = {
         -0.2, 0.3, "m", "after the first step, another needs TtBoS < T and a margin of stability below this (ours)"
     ),
     "closing_distance": Bound(0.05, 1.0, "-", "feet farther apart than this fraction of H get a closing step"),
+    "ankle_damping_before_step": Bound(
+        0.05, 2.0, "-", "stance ankle damping before the first step, a fraction of kd_ankle (ours; 1: the paper's)"
+    ),
     **_gain_bounds(),
 }
 assert set(BOUNDS) == set(ModelParams.names())

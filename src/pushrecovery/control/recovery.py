@@ -578,13 +578,19 @@ class RecoveryController(Controller):
             tau[self.chain[st].trunk_idx] += t_tr
         # gains of this state: swing set on the swing leg
         sw = self.sm.swing if state not in (STANDING, FALLEN) else None
-        if sw != self._gains_sent:
+        gkey = (sw, self.sm.stepped)
+        if gkey != self._gains_sent:
             kp, kd = self.kp_stance.copy(), self.kd_stance.copy()
             if sw is not None:
                 kp[self.leg_idx[sw]] = self.kp_swing[self.leg_idx[sw]]
                 kd[self.leg_idx[sw]] = self.kd_swing[self.leg_idx[sw]]
+            if not self.sm.stepped and self.p.ankle_damping_before_step != 1.0:
+                # before the first step the stance ankles may yield more to the push
+                # (ours; BENCHMARKS.md, session 9); from the first step on, full damping
+                for s_ in SIDES:
+                    kd[self.leg_idx[s_][4:7]] *= self.p.ankle_damping_before_step
             cmd.kp, cmd.kd = kp, kd
-            self._gains_sent = sw
+            self._gains_sent = gkey
         else:
             cmd.kp = cmd.kd = None
         # eq. 1's target velocity: finite difference of the targets between ticks (zero
