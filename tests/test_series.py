@@ -187,3 +187,18 @@ def test_validation_rows_carry_the_series_errors_and_cost_as_the_calibration_doe
     plain = dataclasses.replace(trial, series=None)
     row = _simulate_trial(plain, params)["row"]
     assert row["measured_step_onset_s"] == row["velocity_rms_error_m_s"] == row["step_onset_error_s"] == ""
+
+
+def test_series_files_that_do_not_fit_together_are_refused(tmp_path):
+    from pushrecovery.errors import PushRecoveryError
+
+    t = _trial()
+    assert attach_series([t], tmp_path) == [t]  # no series in the folder: nothing attached
+    rows = [",".join(f"{0.01 * i:g}" for i in range(60)) for _ in range(3)]
+    (tmp_path / "trial_com.csv").write_text("\n".join(rows) + "\n")
+    (tmp_path / "trial_force.csv").write_text(",".join(["0"] * 10 + ["50"] * 30) + "\n")
+    with pytest.raises(PushRecoveryError, match="40 samples.*60: the two series must share one 200 Hz clock"):
+        attach_series([t], tmp_path)
+    (tmp_path / "trial_force.csv").write_text(",".join(["0"] * 20 + ["50"] * 40) + "\n")
+    # they fit, but no trial of the list has that push (50 N, 10 N·s): none gets the series
+    assert attach_series([t], tmp_path)[0].series is None
