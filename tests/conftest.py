@@ -2,13 +2,25 @@
 
 from __future__ import annotations
 
+import os
 from contextlib import redirect_stderr, redirect_stdout
 from io import StringIO
+from pathlib import Path
 
 import pytest
 
 from pushrecovery import BodyConfig, PushConfig, Scenario, SimConfig, simulate
 from pushrecovery.body.character import make_character
+
+#: the shared push-trial data (``$PUSHRECOVERY_DATA`` or ``../shared/data/push-trials``)
+DATA = Path(os.environ.get("PUSHRECOVERY_DATA", Path(__file__).resolve().parents[1].parent / "shared/data/push-trials"))
+
+
+def need_series() -> Path:
+    """The data folder with its table and CoM / force series; skips the test without them."""
+    if not all((DATA / f).is_file() for f in ("trials.csv", "trial_com.csv", "trial_force.csv")):
+        pytest.skip(f"the push-trial data with its CoM and force series ({DATA}) is absent: set PUSHRECOVERY_DATA")
+    return DATA
 
 
 @pytest.fixture(scope="session")

@@ -7,13 +7,11 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import os
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from conftest import run_cli
+from conftest import need_series, run_cli
 from pushrecovery.calibration.cost import CostWeights, simulate_task, trial_error
 from pushrecovery.data.scenario import PUSH_START, trial_sim_config
 from pushrecovery.data.series import (
@@ -26,14 +24,6 @@ from pushrecovery.data.series import (
 from pushrecovery.data.trials import CAPTURE_RATE, Trial, calibration_sample, load_trials
 from pushrecovery.params import default_params
 from pushrecovery.push.profile import Profile
-
-DATA = Path(os.environ.get("PUSHRECOVERY_DATA", Path(__file__).resolve().parents[1].parent / "shared/data/push-trials"))
-
-
-def need_series() -> Path:
-    if not all((DATA / f).is_file() for f in ("trials.csv", "trial_com.csv", "trial_force.csv")):
-        pytest.skip(f"the push-trial data with its CoM and force series ({DATA}) is absent: set PUSHRECOVERY_DATA")
-    return DATA
 
 
 def _trial(**kw) -> Trial:

@@ -3,13 +3,10 @@ answer, and the measured series of the shared data (skipped without it)."""
 
 from __future__ import annotations
 
-import os
-from pathlib import Path
-
 import numpy as np
 import pytest
 
-from conftest import run_cli
+from conftest import need_series, run_cli
 from pushrecovery.data import load_trials
 from pushrecovery.errors import PushRecoveryError
 from pushrecovery.validation.trajectories import (
@@ -19,14 +16,6 @@ from pushrecovery.validation.trajectories import (
     plot_trajectories,
     spm_one_sample,
 )
-
-DATA = Path(os.environ.get("PUSHRECOVERY_DATA", Path(__file__).resolve().parents[1].parent / "shared/data/push-trials"))
-
-
-def need_series() -> Path:
-    if not all((DATA / f).is_file() for f in ("trials.csv", "trial_com.csv", "trial_force.csv")):
-        pytest.skip(f"the push-trial data with its CoM and force series ({DATA}) is absent: set PUSHRECOVERY_DATA")
-    return DATA
 
 
 def _curves(shift: float, n: int = 12, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:

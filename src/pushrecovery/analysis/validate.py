@@ -111,10 +111,6 @@ def _simulate_trial(trial: Trial, params: ModelParams, variability=None) -> dict
     s, rec = r.summary, r.recording
     kinds = s.get("step_kinds", [])
     series = run_series_errors(trial, rec, s) or {}  # trials with a measured series only
-    # the measured step onset on the simulated one's clock (from the pulse's start)
-    target_onset = None
-    if trial.series is not None and trial.series.step_onset is not None:
-        target_onset = trial.series.step_onset + series["onset_lag"]
     row = {
         "subject": trial.subject,
         "sc_index": trial.sc_index,  # with subject and push_name, identifies the trial
@@ -142,7 +138,7 @@ def _simulate_trial(trial: Trial, params: ModelParams, variability=None) -> dict
         "measured_min_ttbos_s": trial.min_ttb,
         "simulated_min_ttbos_s": "" if s["min_ttbos_before_step_s"] is None else s["min_ttbos_before_step_s"],
         # from the push's start; measured only where a force series gives it
-        "measured_step_onset_s": "" if target_onset is None else target_onset,
+        "measured_step_onset_s": "" if series.get("measured_step_onset") is None else series["measured_step_onset"],
         "simulated_step_onset_s": "" if s["first_step_onset_s"] is None else s["first_step_onset_s"],
         # RMS CoM velocity error over time against the measured series (eqs. 16-17)
         "velocity_rms_error_m_s": series.get("velocity_rms", ""),

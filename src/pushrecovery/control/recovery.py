@@ -584,7 +584,7 @@ class RecoveryController(Controller):
             if sw is not None:
                 kp[self.leg_idx[sw]] = self.kp_swing[self.leg_idx[sw]]
                 kd[self.leg_idx[sw]] = self.kd_swing[self.leg_idx[sw]]
-            if not self.sm.stepped and self.p.ankle_damping_before_step != 1.0:
+            if not self.sm.stepped:
                 # before the first step the stance ankles may yield more to the push
                 # (ours; BENCHMARKS.md, session 9); from the first step on, full damping
                 for s_ in SIDES:

@@ -125,8 +125,9 @@ def run_series_errors(trial: Trial, recording, summary: dict) -> dict | None:
     """A trial run against the trial's measured series (``trial.series``), or ``None``
     where it has none: :func:`pushrecovery.data.series.series_errors` with the push
     onset taken as on the measured force (its first sample above 5 % of the peak) and
-    the step onset from it; ``onset_lag`` [s] is that onset's time after the start of
-    the simulated pulse."""
+    the step onset from it; ``measured_step_onset`` [s] is the measured one on the
+    simulation's clock (from the start of the simulated pulse, as the summary's
+    ``first_step_onset_s``), ``None`` where the person did not step."""
     from pushrecovery.data.series import onset_offset, series_errors
 
     if trial.series is None:
@@ -140,7 +141,8 @@ def run_series_errors(trial: Trial, recording, summary: dict) -> dict | None:
         PUSH_START + lag,
         None if step is None else step - lag,
     )
-    out["onset_lag"] = lag  # [s] from the simulated pulse's start to its 5 % crossing
+    measured = trial.series.step_onset
+    out["measured_step_onset"] = None if measured is None else measured + lag
     return out
 
 
