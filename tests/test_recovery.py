@@ -141,6 +141,23 @@ def test_legs_never_interpenetrate_on_side_pushes(angle):
     assert watch.deepest < 0.01, f"legs overlapped by {watch.deepest * 1e3:.1f} mm"
 
 
+@pytest.mark.parametrize("angle", [0.0, 45.0, 135.0, 180.0])
+def test_crossover_steps_recover_the_high_median_push_without_the_legs_overlapping(angle):
+    """With every lateral step a crossover (``crossover_speed`` 0.05 m/s), the high median
+    push is recovered from each side and oblique direction: the swing foot passes the
+    stance ankle at a clearance, the crossed legs slide on each other, and the crossed-behind
+    leg then uncrosses. (Before session 10's path and leg friction all four fell.)"""
+    ch = make_character(BodyConfig())
+    params = dataclasses.replace(default_params(), crossover_speed=0.05)
+    scen = Scenario(push=PushConfig(angle=angle, **HIGH), sim=SimConfig(duration=5.0), params=params)
+    watch = _LegContactWatch(make_controller(scen, ch), ch.model)
+    _, events = Simulation(ch, watch, resolve_push(scen.push, ch), scen.sim).run()
+    kinds = watch.inner.step_kinds
+    assert kinds[0] == "crossover"
+    assert events.fall_time is None, f"fell at {events.fall_time:.2f} s after steps {kinds}"
+    assert watch.deepest < 0.01, f"legs overlapped by {watch.deepest * 1e3:.1f} mm"
+
+
 def test_leg_contact_is_on_by_default():
     m = make_character(BodyConfig()).model
     thigh_r, thigh_l = m.geom("thigh_r_geom").id, m.geom("thigh_l_geom").id
@@ -292,6 +309,10 @@ def test_from_a_wide_stance_the_trailing_foot_steps_in(character):
     narrow = {"r": np.array([0.09, 0.06, 0.0]), "l": np.array([-0.09, 0.06, 0.0])}
     assert ctl._choose(v, fz, narrow, np.array([0.05, 0.0, 0.9])) == ("r", False)  # side step out
     assert ctl._choose(4 * v, fz, narrow, np.array([0.05, 0.0, 0.9])) == ("l", True)  # crossover
+    # legs crossed (the left foot right of the right one, after a crossover): the right
+    # leg, now behind, uncrosses on its own side; it is not a crossover again
+    crossed = {"r": np.array([0.09, 0.06, 0.0]), "l": np.array([0.25, 0.20, 0.0])}
+    assert ctl._choose(4 * v, fz, crossed, np.array([0.15, 0.05, 0.9])) == ("r", False)
 
 
 @pytest.mark.parametrize("angle", [90.0, 0.0])

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pushrecovery.stepping.foot_target import StepPlan, plan_step, step_time
-from pushrecovery.stepping.swing import HEIGHT_KNOTS, SwingTrajectory, catmull_rom
+from pushrecovery.stepping.foot_target import CROSSOVER_AHEAD, StepPlan, plan_step, step_time
+from pushrecovery.stepping.swing import HEIGHT_KNOTS, SwingTrajectory, catmull_rom, pass_point
 
 
 def test_catmull_rom_passes_through_its_knots():
@@ -36,14 +36,33 @@ def test_height_gain_scales_the_clearance():
     assert b.position(0.12)[2] == pytest.approx(2 * a.position(0.12)[2])
 
 
-def test_detour_goes_around_in_front_then_lands_on_target():
-    plan = StepPlan("r", np.array([0.09, 0.06]), np.array([-0.25, 0.35]), 0.3, True)
-    tr = SwingTrajectory(plan, 0.0, 1.7, 1.0, 0.0, detour=0.2)
-    path = np.array([tr.position(t) for t in np.linspace(0, 0.3, 61)])
-    # when the foot crosses x = -0.09 (the stance foot's line) it is well ahead of it
-    k = int(np.argmin(np.abs(path[:, 0] + 0.09)))
-    assert path[k, 1] > 0.06 + 0.2
-    np.testing.assert_allclose(path[-1, :2], [-0.25, 0.35], atol=1e-9)
+def test_crossing_path_passes_the_stance_ankle_at_the_pass_point_then_lands_on_target():
+    # right foot crosses in front of the left (stance) sole at (-0.09, 0.06)
+    plan = StepPlan("r", np.array([0.09, 0.06]), np.array([-0.25, 0.20]), 0.3, True)
+    tr = SwingTrajectory(plan, 0.0, 1.7, 1.0, 0.0, around=0.12)
+    path = np.array([tr.position(t) for t in np.linspace(0, 0.3, 301)])
+    # wherever the foot is within a shank's width of the stance foot's line, it is the
+    # pass point's 0.12 m ahead of the stance sole (the foot has not yet turned to the target)
+    near = np.abs(path[:, 0] + 0.09) < 0.04
+    assert near.any()
+    np.testing.assert_allclose(path[near, 1], 0.06 + 0.12, atol=1e-9)
+    np.testing.assert_allclose(path[0, :2], [0.09, 0.06], atol=1e-12)
+    np.testing.assert_allclose(path[-1, :2], [-0.25, 0.20], atol=1e-9)
+    assert np.all(np.abs(np.diff(path[:, :2], axis=0)) < 0.01)  # continuous
+
+
+def test_pass_point_moves_the_crossing_out_to_the_clearance_on_its_own_side():
+    # a crossover from beside the stance foot to 0.06 m ahead: the straight line would
+    # pass 0.03 m in front of the stance sole; it is moved out to the 0.1 m clearance
+    assert pass_point(0.0, 0.06, 0.18, -0.18, 0.1) == pytest.approx(0.1)
+    # already clear in front: the straight line's own crossing point (no bulge)
+    assert pass_point(0.0, 0.30, 0.18, -0.18, 0.1) == pytest.approx(0.15)
+    # uncrossing from 0.2 m behind to 0.1 m behind: clear behind, straight line kept
+    assert pass_point(-0.2, -0.1, -0.15, 0.2, 0.1) == pytest.approx(-0.2 + (0.15 / 0.35) * 0.1)
+    # from just behind to level: moved back to the clearance
+    assert pass_point(-0.05, 0.0, -0.15, 0.15, 0.1) == pytest.approx(-0.1)
+    # a path on one side of the stance foot (a side step) is straight
+    assert pass_point(0.0, 0.1, 0.18, 0.4, 0.1) is None
 
 
 RIGHT, LEFT = np.array([0.09, 0.06]), np.array([-0.09, 0.06])  # sole centres, feet together
@@ -76,4 +95,4 @@ def test_plan_step_eq6_eq7_and_limits():
     assert far.target[1] - 0.06 == pytest.approx(0.6 * 1.75)  # clipped at 0.6 H forward
     cross = _plan_step("r", [-0.4, 0.0], crossover=True)
     assert cross.target[0] < -0.09  # lands past the stance foot
-    assert cross.target[1] >= 0.06 + 0.27  # ahead of it
+    assert cross.target[1] >= 0.06 + CROSSOVER_AHEAD * 0.27 - 1e-9  # CROSSOVER_AHEAD foot lengths ahead

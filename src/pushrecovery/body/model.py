@@ -38,6 +38,13 @@ G = 9.81  #: gravitational acceleration [m/s^2]
 # so a right-leg geom touches a left-leg geom but never one of its own side.
 #: Collision capsule radii of the thigh and shank, fractions of H (their boxes are drawn).
 LEG_CAPSULE_RADIUS = {"thigh": 0.026, "shank": 0.020}
+#: Friction of the leg capsules [-], leg on leg (MuJoCo takes the larger of two geoms'
+#: coefficients, so a leg on the floor keeps the floor's). Rigid capsules stand in for
+#: soft thighs that slide past each other: at 0.3-1 a crossing leg jammed on the stance
+#: leg (forced crossovers fell in 79 of 214 high lateral trials at 0.3, 41 at 0.02;
+#: BENCHMARKS.md, session 10); of the shipped set's 818 trial runs, which side-step, it
+#: changed one (a fall, by 0.6 mm).
+LEG_FRICTION = 0.02
 CONTACT_SOLREF = (0.005, 1.0)  #: contact (time constant [s], damping ratio [-])
 _FLOOR_BITS = (1, 1)
 _BODY_BITS = (2, 1)
@@ -366,6 +373,7 @@ def build_spec(
                 conaffinity=bits[1],
                 group=3,
                 rgba=(0.5, 0.5, 0.5, 0.3),
+                friction=(LEG_FRICTION, 0.005, 0.0001),
             )
         else:
             mb.add_geom(

@@ -45,7 +45,7 @@ from pushrecovery.ik.leg import LegGeometry, leg_ik
 from pushrecovery.params import ModelParams
 from pushrecovery.stepping.foot_target import StepPlan, heading_frame, plan_step, step_time
 from pushrecovery.stepping.state_machine import LocomotionStateMachine, other
-from pushrecovery.stepping.swing import SwingTrajectory
+from pushrecovery.stepping.swing import SwingTrajectory, pass_point
 
 SIDES = ("r", "l")
 _LEG_DOF_NAMES = (
@@ -73,8 +73,9 @@ CLOSING_SHIFT_MAX = 1.5
 
 #: CoM speed [m/s] under which the after-step hold point stops following the CoM
 HOLD_LATCH_SPEED = 0.2
-#: bulge of a swing path that crosses the stance foot's line, in foot lengths (see _detour)
-DETOUR = 0.8
+#: fore-aft clearance [foot lengths] between the sole centres where a swing path crosses
+#: the stance foot's line (see _detour): shank capsules 0.04 H across plus a margin
+DETOUR = 0.4
 
 
 def _max_abs_diff(a: list[float], b: list[float]) -> float:
@@ -298,6 +299,10 @@ class RecoveryController(Controller):
             past = sgn * float((com[:2] - sole[other(toward)][:2]) @ right)
             if width > 1.5 * self.hip_width and past > 0.5 * width:
                 return other(toward), False
+            if width < 0.0:
+                # legs crossed (after a crossover): the leg on the side of motion, now
+                # behind, uncrosses, stepping out on its own side of the crossing foot
+                return toward, False
             if abs(v_r) > self.p.crossover_speed:
                 return other(toward), True
             return toward, False
@@ -356,7 +361,7 @@ class RecoveryController(Controller):
         self.last_swing = side
         if not closing:
             self.closed = False
-        self.traj = SwingTrajectory(plan, t, self.H, self.p.H_s, self.yaw, detour=self._detour(plan, sole[stance]))
+        self.traj = SwingTrajectory(plan, t, self.H, self.p.H_s, self.yaw, around=self._detour(plan, sole[stance]))
         self.com_start = com.copy()
         self.n_steps += 1
         self.step_kinds.append("closing" if closing else ("crossover" if crossover else "side"))
@@ -400,16 +405,15 @@ class RecoveryController(Controller):
         hx, hy = self.foot_half
         return abs(dx * fy - dy * fx) <= hx - CLOSING_INSIDE and abs(dx * fx + dy * fy) <= hy - CLOSING_INSIDE
 
-    def _detour(self, plan: StepPlan, stance_sole: np.ndarray) -> float:
-        """Bulge of the swing path [m]: non-zero when the foot crosses the stance foot's
-        line, forward or backward on the side where the swing foot already is."""
+    def _detour(self, plan: StepPlan, stance_sole: np.ndarray) -> float | None:
+        """Fore-aft offset from the start [m] of the point where the swing path crosses the
+        stance foot's line (:func:`~pushrecovery.stepping.swing.pass_point`, with the
+        clearance DETOUR foot lengths), or None for a straight path."""
         fwd, right = heading_frame(self.yaw)
-        r0 = float((plan.start - stance_sole[:2]) @ right)
-        r1 = float((plan.target - stance_sole[:2]) @ right)
-        if r0 * r1 > 0 and not plan.crossover:
-            return 0.0
-        f0 = float((plan.start - stance_sole[:2]) @ fwd)
-        return (1.0 if f0 >= -0.02 else -1.0) * DETOUR * self.foot_length
+        s0, s1 = plan.start - stance_sole[:2], plan.target - stance_sole[:2]
+        f0 = float(s0 @ fwd)
+        f = pass_point(f0, float(s1 @ fwd), float(s0 @ right), float(s1 @ right), DETOUR * self.foot_length)
+        return None if f is None else f - f0
 
     # -- the tick ----------------------------------------------------------------------
     def control(self, d, t: float) -> Command:

@@ -56,7 +56,7 @@ def heading_frame(yaw: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 #: a crossover lands at least this many foot lengths ahead of the stance foot
-CROSSOVER_AHEAD = 1.1
+CROSSOVER_AHEAD = 0.6
 
 
 def plan_step(

@@ -2,9 +2,11 @@
 
 On the ground plane the sole centre moves on the straight line from lift-off to target,
 linearly in the phase phi = (t - t0) / StepTime. When that line crosses the stance foot's
-line (a crossover, or uncrossing after one), the path goes around the stance leg instead:
-forward (or backward) first, then across, with a bulge ``detour`` that rises and falls
-as a quarter sine, so the swing shank passes in front of (behind) the stance shank. The
+line (a crossover, or uncrossing after one) too close to the stance foot, the path goes
+around the stance ankle instead, in three overlapping legs: along the heading to a pass
+point (phi 0-0.35), across the stance foot's line at that fore-aft position (0.25-0.8),
+then along the heading to the target (0.7-1), each with smoothstep easing; the pass point
+is where the straight line would cross, moved out to the clearance the shanks need. The
 height follows a Catmull-Rom spline through (phi, h / h_peak) knots, scaled by
 
     h_peak = H_s · (0.15 · step length + 0.03 · H)
@@ -43,6 +45,28 @@ def catmull_rom(knots: tuple[tuple[float, float], ...], x: float) -> float:
     )
 
 
+def _ease(x: float) -> float:
+    """Smoothstep 3x^2 - 2x^3 of x clipped to [0, 1]."""
+    x = min(max(x, 0.0), 1.0)
+    return x * x * (3.0 - 2.0 * x)
+
+
+def pass_point(start_f: float, target_f: float, start_r: float, target_r: float, clearance: float) -> float | None:
+    """Fore-aft position [m] where a swing path crosses the stance foot's line, or None.
+
+    Coordinates are relative to the stance sole's centre: f along the heading, r across
+    it. A path that stays on one side (start_r, target_r of one sign) is straight (None).
+    Otherwise the straight line's fore-aft position at r = 0 is moved out, on its own
+    side (front when it passes level with the stance foot), to at least ``clearance``
+    from the stance foot, so that the shanks pass each other.
+    """
+    if start_r * target_r > 0.0:
+        return None
+    lam = start_r / (start_r - target_r) if start_r != target_r else 0.5
+    f_line = start_f + lam * (target_f - start_f)
+    return max(f_line, clearance) if f_line >= 0.0 else min(f_line, -clearance)
+
+
 class SwingTrajectory:
     """Sole-centre path of one step.
 
@@ -52,17 +76,17 @@ class SwingTrajectory:
         height: body height H [m].
         H_s: swing height gain.
         yaw: heading for the crossover detour [rad].
-        detour: bulge of a path that crosses the stance foot's line [m]: forward if > 0,
-            backward if < 0, straight if 0.
+        around: fore-aft offset [m] along the heading, from the start, of the point where
+            the path crosses the stance foot's line (None: the straight path).
     """
 
-    def __init__(self, plan: StepPlan, t0: float, height: float, H_s: float, yaw: float, detour: float = 0.0):
+    def __init__(self, plan: StepPlan, t0: float, height: float, H_s: float, yaw: float, around: float | None = None):
         self.plan = plan
         self.t0 = t0
         self._peak_gain, self._height = H_s, height
         self.peak = H_s * (0.15 * plan.length + 0.03 * height)
         self.fwd, _ = heading_frame(yaw)
-        self.detour = detour
+        self.around = around
 
     def retarget(self, target: np.ndarray) -> None:
         """Move the landing point (the path keeps its start and timing)."""
@@ -77,18 +101,13 @@ class SwingTrajectory:
         """(3,) desired sole centre at time t [m] (z: height above the floor)."""
         phi = self.phase(t)
         u = min(max(phi, 0.0), 1.0)
-        if self.detour != 0.0:
-            # the path crosses the stance foot's line: around it, forward (detour > 0) or
-            # behind (< 0) first, then across, so the swing shank passes the stance shank
-            ahead = self.detour * (
-                np.sin(0.5 * np.pi * u / 0.625) if u < 0.625 else np.cos(0.5 * np.pi * (u - 0.625) / 0.375)
-            )
-            fwd_part = min(1.0, u / 0.5)
-            lat_part = min(1.0, max(0.0, (u - 0.25) / 0.6))
+        if self.around is not None:
+            # around the stance ankle: to the pass point, across, then to the target
             d = self.plan.target - self.plan.start
             along = float(d @ self.fwd)
             across = d - along * self.fwd
-            xy = self.plan.start + fwd_part * along * self.fwd + lat_part * across + ahead * self.fwd
+            f = self.around * _ease(u / 0.35) + (along - self.around) * _ease((u - 0.7) / 0.3)
+            xy = self.plan.start + f * self.fwd + _ease((u - 0.25) / 0.55) * across
         else:
             xy = (1 - u) * self.plan.start + u * self.plan.target
         z = self.peak * catmull_rom(HEIGHT_KNOTS, u)
