@@ -40,8 +40,8 @@ G = 9.81  #: gravitational acceleration [m/s^2]
 LEG_CAPSULE_RADIUS = {"thigh": 0.026, "shank": 0.020}
 #: Friction of the leg capsules [-], leg on leg (MuJoCo takes the larger of two geoms'
 #: coefficients, so a leg on the floor keeps the floor's). Rigid capsules stand in for
-#: soft thighs that slide past each other: at 0.3-1 a crossing leg jammed on the stance
-#: leg (forced crossovers fell in 79 of 214 high lateral trials at 0.3, 41 at 0.02;
+#: soft thighs that slide past each other: with more friction, forced crossovers fell
+#: far more often (79 of 214 high lateral trials at 0.3, 52 at 0.1, 41 at 0.02;
 #: BENCHMARKS.md, session 10); of the shipped set's 818 trial runs, which side-step, it
 #: changed one (a fall, by 0.6 mm).
 LEG_FRICTION = 0.02
