@@ -17,7 +17,7 @@ import dataclasses
 import sys
 import time
 
-from pushrecovery.analysis.validate import run_validation
+from pushrecovery.analysis.validate import run_validation, summarize
 from pushrecovery.data.trials import load_trials
 from pushrecovery.errors import PushRecoveryError
 from pushrecovery.params import default_params
@@ -25,13 +25,12 @@ from pushrecovery.params import default_params
 LATERAL = (0.0, 45.0, 135.0, 180.0)
 
 
-def row_figures(rows: list[dict]) -> dict:
-    """The printed figures of ``trials.csv`` rows of one run."""
-    fell = sum(r["simulated_outcome"] == "fell" for r in rows)
-    not_rest = sum(r["simulated_time_to_rest_s"] == "" and r["simulated_outcome"] != "fell" for r in rows)
-    both = [r for r in rows if r["measured_step"] and r["simulated_step"]]
-    crossed = sum(r["simulated_step_type"] == "crossover" for r in both)
-    agree = sum(r["simulated_step_type"] == r["measured_step_type"] for r in both) / len(both) if both else float("nan")
+def row_figures(results: list[dict], params) -> dict:
+    """The printed figures of one run: falls, runs not at rest, the trials where both
+    stepped and the step-type agreement there as ``validate`` summarises them, plus how
+    many of those began with a crossover and the mean peak-speed error there."""
+    s = summarize(results, params)
+    both = [r["row"] for r in results if r["row"]["measured_step"] and r["row"]["simulated_step"]]
     peak = [r for r in both if r["measured_peak_speed_m_s"] != ""]
     bias = (
         sum(r["simulated_peak_speed_m_s"] - r["measured_peak_speed_m_s"] for r in peak) / len(peak)
@@ -39,12 +38,12 @@ def row_figures(rows: list[dict]) -> dict:
         else float("nan")
     )
     return {
-        "n": len(rows),
-        "fell": fell,
-        "not_rest": not_rest,
-        "both": len(both),
-        "crossed": crossed,
-        "agree": agree,
+        "n": s["n_trials"],
+        "fell": s["falls"],
+        "not_rest": s["not_at_rest"],
+        "both": s["crossover_agreement_n"],
+        "crossed": sum(r["simulated_step_type"] == "crossover" for r in both),
+        "agree": s["crossover_agreement"],
         "peak_bias": bias,
     }
 
@@ -62,11 +61,11 @@ def main(argv: list[str]) -> int:
         trials = [t for t in load_trials(a.trials) if t.angle in LATERAL and t.intensity == a.intensity]
         params = dataclasses.replace(default_params(), crossover_speed=a.crossover_speed)
         t0 = time.perf_counter()
-        rows = [r["row"] for r in run_validation(trials, params, workers=a.workers)]
+        results = run_validation(trials, params, workers=a.workers)
     except PushRecoveryError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    f = row_figures(rows)
+    f = row_figures(results, params)
     print(
         "| crossover_speed | trials | falls | not at rest | both stepped | first step a crossover | "
         "step-type agreement | peak speed error (m/s) | wall (s) |"

@@ -142,12 +142,12 @@ def test_legs_never_interpenetrate_on_side_pushes(angle):
 
 
 @pytest.mark.parametrize("angle", [0.0, 45.0, 135.0, 180.0])
-def test_crossover_steps_recover_the_high_median_push_without_the_legs_overlapping(angle):
+def test_crossover_steps_recover_the_high_median_push_without_the_legs_overlapping(character, angle):
     """With every lateral step a crossover (``crossover_speed`` 0.05 m/s), the high median
     push is recovered from each side and oblique direction: the swing foot passes the
     stance ankle at a clearance, the crossed legs slide on each other, and the crossed-behind
     leg then uncrosses. (Before session 10's path and leg friction all four fell.)"""
-    ch = make_character(BodyConfig())
+    ch = character
     params = dataclasses.replace(default_params(), crossover_speed=0.05)
     scen = Scenario(push=PushConfig(angle=angle, **HIGH), sim=SimConfig(duration=5.0), params=params)
     watch = _LegContactWatch(make_controller(scen, ch), ch.model)

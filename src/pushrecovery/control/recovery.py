@@ -74,8 +74,9 @@ CLOSING_SHIFT_MAX = 1.5
 #: CoM speed [m/s] under which the after-step hold point stops following the CoM
 HOLD_LATCH_SPEED = 0.2
 #: fore-aft clearance [foot lengths] between the sole centres where a swing path crosses
-#: the stance foot's line (see _detour): shank capsules 0.04 H across plus a margin
-DETOUR = 0.4
+#: the stance foot's line (see _around; session 6's DETOUR was a bulge): shank capsules
+#: 0.04 H across plus a margin
+PASS_CLEARANCE = 0.4
 
 
 def _max_abs_diff(a: list[float], b: list[float]) -> float:
@@ -361,7 +362,7 @@ class RecoveryController(Controller):
         self.last_swing = side
         if not closing:
             self.closed = False
-        self.traj = SwingTrajectory(plan, t, self.H, self.p.H_s, self.yaw, around=self._detour(plan, sole[stance]))
+        self.traj = SwingTrajectory(plan, t, self.H, self.p.H_s, self.yaw, around=self._around(plan, sole[stance]))
         self.com_start = com.copy()
         self.n_steps += 1
         self.step_kinds.append("closing" if closing else ("crossover" if crossover else "side"))
@@ -405,14 +406,14 @@ class RecoveryController(Controller):
         hx, hy = self.foot_half
         return abs(dx * fy - dy * fx) <= hx - CLOSING_INSIDE and abs(dx * fx + dy * fy) <= hy - CLOSING_INSIDE
 
-    def _detour(self, plan: StepPlan, stance_sole: np.ndarray) -> float | None:
+    def _around(self, plan: StepPlan, stance_sole: np.ndarray) -> float | None:
         """Fore-aft offset from the start [m] of the point where the swing path crosses the
         stance foot's line (:func:`~pushrecovery.stepping.swing.pass_point`, with the
-        clearance DETOUR foot lengths), or None for a straight path."""
+        clearance PASS_CLEARANCE foot lengths), or None for a straight path."""
         fwd, right = heading_frame(self.yaw)
         s0, s1 = plan.start - stance_sole[:2], plan.target - stance_sole[:2]
         f0 = float(s0 @ fwd)
-        f = pass_point(f0, float(s1 @ fwd), float(s0 @ right), float(s1 @ right), DETOUR * self.foot_length)
+        f = pass_point(f0, float(s1 @ fwd), float(s0 @ right), float(s1 @ right), PASS_CLEARANCE * self.foot_length)
         return None if f is None else f - f0
 
     # -- the tick ----------------------------------------------------------------------

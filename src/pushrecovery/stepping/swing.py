@@ -75,7 +75,7 @@ class SwingTrajectory:
         t0: lift-off time [s].
         height: body height H [m].
         H_s: swing height gain.
-        yaw: heading for the crossover detour [rad].
+        yaw: heading [rad]: the along / across frame of a path around the stance ankle.
         around: fore-aft offset [m] along the heading, from the start, of the point where
             the path crosses the stance foot's line (None: the straight path).
     """
