@@ -25,7 +25,7 @@ from pushrecovery.params import ModelParams, default_params
 from pushrecovery.push.push import Push, PushConfig, resolve_push
 from pushrecovery.sim.config import SimConfig
 from pushrecovery.sim.recording import Recording
-from pushrecovery.sim.simulation import RunEvents, Simulation
+from pushrecovery.sim.simulation import RunEvents, Simulation, run_shared
 from pushrecovery.sim.summary import summarize
 from pushrecovery.sim.variability import Variability
 
@@ -152,4 +152,37 @@ def simulate(scenario: Scenario | None = None, character: Character | None = Non
     return Result(scenario, ch, push, rec, events, summary)
 
 
-__all__ = ["Result", "Scenario", "load_scenario", "simulate"]
+def simulate_many(scenarios, character: Character | None = None) -> list[Result]:
+    """``[simulate(s, character) for s in scenarios]``, the same to the last bit, faster.
+
+    Scenarios that differ in their push alone (the same body, physics, loop settings,
+    controller, parameters and variability) share the character and the ticks before
+    their first push (the quiet standing from t = 0, 1 s of a trial scenario), which are
+    simulated once for the group (:func:`pushrecovery.sim.simulation.run_shared`).
+    ``character``, where given, must be the one all the scenarios' bodies build.
+    """
+    scenarios = list(scenarios)
+    groups: dict[tuple, list[int]] = {}
+    for i, s in enumerate(scenarios):
+        key = (s.body, s.physics, s.sim, s.controller, s.params, s.variability)
+        groups.setdefault(key, []).append(i)
+    results: list[Result | None] = [None] * len(scenarios)
+    for idx in groups.values():
+        first = scenarios[idx[0]]
+        ch = character or make_character(first.body, first.physics)
+        pushes, sims = [], []
+        for i in idx:
+            s = scenarios[i]
+            push = resolve_push(s.push, ch, gain=s.params.a_PUSH) if s.push is not None else None
+            pushes.append(push)
+            sims.append(Simulation(ch, make_controller(s, ch), push, s.sim, s.variability))
+        for i, push, (rec, events) in zip(idx, pushes, run_shared(sims), strict=True):
+            s = scenarios[i]
+            summary = summarize(rec, events, push, s.sim.rest_speed)
+            summary["inputs"] = s.as_dict()
+            summary["pushrecovery_version"] = __version__
+            results[i] = Result(s, ch, push, rec, events, summary)
+    return results
+
+
+__all__ = ["Result", "Scenario", "load_scenario", "simulate", "simulate_many"]

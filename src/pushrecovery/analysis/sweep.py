@@ -114,38 +114,75 @@ class SweepSpec:
 _WORKER_CHARACTER = {}
 
 
+#: most cells in one worker task: a task's cells with the same run length and seed
+#: share their quiet standing before the push; more would leave a worker idle at the end
+GROUP_CELLS = 8
+
+
+def _sim_of(spec: SweepSpec, duration: float):
+    """The loop settings of a cell whose push lasts ``duration`` [s]: the validation's
+    stopping rules (1 s at rest, settled within 1 cm, or 0.5 s after a fall ends the
+    run; neither changes its outcome, steps or final displacement)."""
+    from pushrecovery.sim.config import SimConfig
+
+    return SimConfig(duration=max(5.0, spec.start + duration + spec.settle_after), stop_after_rest=1.0, after_fall=0.5)
+
+
 def _run_cell(spec: SweepSpec, force: float, duration: float, seed: int) -> dict:
     """Simulate one run of a cell (in a worker; the character is built once per worker)."""
-    from pushrecovery.api import Scenario, simulate
+    return _run_cells(spec, [(force, duration, seed)])[0]
+
+
+def _run_cells(spec: SweepSpec, cells: list[tuple[float, float, int]]) -> list[dict]:
+    """The rows of ``cells`` (force, duration, seed), in order: the same to the last bit
+    as :func:`_run_cell` of each, sharing the quiet standing before the push
+    (:func:`pushrecovery.api.simulate_many`)."""
+    from pushrecovery.api import Scenario, simulate_many
     from pushrecovery.body.character import make_character
     from pushrecovery.push.push import PushConfig
-    from pushrecovery.sim.config import SimConfig
 
     key = (spec.body,)
     ch = _WORKER_CHARACTER.get(key)
     if ch is None:
         ch = _WORKER_CHARACTER[key] = make_character(spec.body)
-    # the validation's stopping rules: 1 s at rest (settled within 1 cm) or 0.5 s after a
-    # fall ends a cell's run; neither changes its outcome, steps or final displacement
-    sim = SimConfig(duration=max(5.0, spec.start + duration + spec.settle_after), stop_after_rest=1.0, after_fall=0.5)
-    push = PushConfig(force=force, duration=duration, angle=spec.angle, profile=spec.profile, start=spec.start)
-    noise = dataclasses.replace(spec.variability, seed=seed)
-    r = simulate(Scenario(body=spec.body, push=push, sim=sim, params=spec.params, variability=noise), character=ch)
-    s = r.summary
-    return {
-        "force_N": force,
-        "duration_s": duration,
-        "seed": seed,
-        "angle_deg": spec.angle,
-        "impulse_Ns": s["push_impulse_applied_Ns"],
-        "outcome": s["outcome"],
-        "n_steps": s["n_steps"],
-        "final_displacement_m": s["final_com_displacement_m"],
-        "peak_com_speed_m_s": s["peak_com_speed_m_s"],
-        "time_to_rest_s": "" if s["time_to_rest_s"] is None else s["time_to_rest_s"],
-        "first_step_onset_s": "" if s["first_step_onset_s"] is None else s["first_step_onset_s"],
-        "step_kinds": " ".join(s.get("step_kinds", [])),
-    }
+    scens = [
+        Scenario(
+            body=spec.body,
+            push=PushConfig(force=force, duration=duration, angle=spec.angle, profile=spec.profile, start=spec.start),
+            sim=_sim_of(spec, duration),
+            params=spec.params,
+            variability=dataclasses.replace(spec.variability, seed=seed),
+        )
+        for force, duration, seed in cells
+    ]
+    rows = []
+    for (force, duration, seed), r in zip(cells, simulate_many(scens, character=ch), strict=True):
+        s = r.summary
+        rows.append(
+            {
+                "force_N": force,
+                "duration_s": duration,
+                "seed": seed,
+                "angle_deg": spec.angle,
+                "impulse_Ns": s["push_impulse_applied_Ns"],
+                "outcome": s["outcome"],
+                "n_steps": s["n_steps"],
+                "final_displacement_m": s["final_com_displacement_m"],
+                "peak_com_speed_m_s": s["peak_com_speed_m_s"],
+                "time_to_rest_s": "" if s["time_to_rest_s"] is None else s["time_to_rest_s"],
+                "first_step_onset_s": "" if s["first_step_onset_s"] is None else s["first_step_onset_s"],
+                "step_kinds": " ".join(s.get("step_kinds", [])),
+            }
+        )
+    return rows
+
+
+def _groups(spec: SweepSpec, cells: list[tuple[float, float, int]]) -> list[list[tuple[float, float, int]]]:
+    """``cells`` in tasks of at most GROUP_CELLS with one run length and seed each."""
+    by_key: dict[tuple, list] = {}
+    for c in cells:
+        by_key.setdefault((_sim_of(spec, c[1]).duration, c[2]), []).append(c)
+    return [g[j : j + GROUP_CELLS] for g in by_key.values() for j in range(0, len(g), GROUP_CELLS)]
 
 
 def _read_done(csv_path: Path) -> dict[tuple[float, float, int], dict]:
@@ -202,20 +239,21 @@ def run_sweep(spec: SweepSpec, out: Path, workers: int = 1, progress: bool = Tru
 
 
 def _map(spec: SweepSpec, cells: list[tuple[float, float, int]], workers: int) -> Iterable[dict]:
-    if workers == 1 or len(cells) <= 1:
-        for f, d, seed in cells:
-            yield _run_cell(spec, f, d, seed)
+    groups = _groups(spec, cells)
+    if workers == 1 or len(groups) <= 1:
+        for g in groups:
+            yield from _run_cells(spec, g)
         return
     # fork keeps start-up cheap; each worker builds its character on its first cell
     import multiprocessing as mp
 
     ctx = mp.get_context("fork") if os.name == "posix" else mp.get_context()
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
-        futs = [ex.submit(_run_cell, spec, f, d, seed) for f, d, seed in cells]
+        futs = [ex.submit(_run_cells, spec, g) for g in groups]
         from concurrent.futures import as_completed
 
         for fut in as_completed(futs):
-            yield fut.result()
+            yield from fut.result()
 
 
 def read_sweep(csv_path: Path) -> list[dict]:

@@ -93,21 +93,42 @@ _CHARACTERS: dict = {}
 REF_BODY = (70.0, 1.70)  #: body (mass [kg], height [m]) of the torque-surface figures
 
 
+#: most trials of one body in one validation task: they share the quiet standing before
+#: their pushes; more per task would leave a worker idle at the end of a small table
+GROUP_TRIALS = 8
+
+
 def _simulate_trial(trial: Trial, params: ModelParams, variability=None) -> dict:
     """One trial's simulation and comparison row (runs in a worker)."""
-    from pushrecovery.api import simulate
+    return _simulate_trials((trial,), params, variability)[0]
+
+
+def _simulate_trials(trials: tuple[Trial, ...], params: ModelParams, variability=None) -> list[dict]:
+    """:func:`_simulate_trial` of trials of one body, in order, sharing their quiet
+    standing before the push (:func:`pushrecovery.api.simulate_many`; the same to the
+    last bit as one run each)."""
+    from pushrecovery.api import simulate_many
     from pushrecovery.body.character import make_character
+    from pushrecovery.data.scenario import trial_scenario, trial_sim_config
+
+    scens = [trial_scenario(trial, sim=trial_sim_config(), params=params) for trial in trials]
+    if variability is not None:
+        scens = [dataclasses.replace(scen, variability=variability) for scen in scens]
+    if len({scen.body for scen in scens}) != 1:
+        raise PushRecoveryError("_simulate_trials: the trials of one task must share one body")
+    ch = _CHARACTERS.get(scens[0].body)
+    if ch is None:
+        ch = _CHARACTERS[scens[0].body] = make_character(scens[0].body)
+    return [_trial_result(t, r) for t, r in zip(trials, simulate_many(scens, character=ch), strict=True)]
+
+
+def _trial_result(trial: Trial, r) -> dict:
+    """The comparison row, torque-limit counts and torque samples of one trial's run."""
     from pushrecovery.body.joints import DOF_NAMES
-    from pushrecovery.data.scenario import run_series_errors, trial_scenario, trial_sim_config
+    from pushrecovery.data.scenario import run_series_errors
     from pushrecovery.validation.torque_limits import check_recording
 
-    scen = trial_scenario(trial, sim=trial_sim_config(), params=params)
-    if variability is not None:
-        scen = dataclasses.replace(scen, variability=variability)
-    ch = _CHARACTERS.get(scen.body)
-    if ch is None:
-        ch = _CHARACTERS[scen.body] = make_character(scen.body)
-    r = simulate(scen, character=ch)
+    ch = r.character
     s, rec = r.summary, r.recording
     kinds = s.get("step_kinds", [])
     series = run_series_errors(trial, rec, s) or {}  # trials with a measured series only
@@ -182,9 +203,18 @@ def run_validation(
         raise PushRecoveryError(f"workers = {workers}: must be at least 1")
     check_repeats(repeats, variability)
     s0 = variability.seed if variability is not None else 0
+    by_body: dict[tuple[float, float], list[int]] = {}
+    for i, t in enumerate(trials):
+        by_body.setdefault((t.height, t.mass), []).append(i)
+    # one task per repeat and group of at most GROUP_TRIALS trials of one body
     tasks = [
-        (i, r, dataclasses.replace(variability, seed=s0 + r) if variability is not None else None)
-        for i in range(len(trials))
+        (
+            idx[j : j + GROUP_TRIALS],
+            r,
+            dataclasses.replace(variability, seed=s0 + r) if variability is not None else None,
+        )
+        for idx in by_body.values()
+        for j in range(0, len(idx), GROUP_TRIALS)
         for r in range(repeats)
     ]
     runs: dict[tuple[int, int], dict] = {}
@@ -192,22 +222,27 @@ def run_validation(
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=len(tasks), desc="validate", unit="run")
+        bar = tqdm(total=len(trials) * repeats, desc="validate", unit="run")
     if workers == 1:
-        for i, r, v in tasks:
-            runs[i, r] = _simulate_trial(trials[i], params, v)
+        for idx, r, v in tasks:
+            for i, res in zip(idx, _simulate_trials(tuple(trials[i] for i in idx), params, v), strict=True):
+                runs[i, r] = res
             if bar is not None:
-                bar.update(1)
+                bar.update(len(idx))
     else:
         import multiprocessing as mp
 
         ctx = mp.get_context("fork") if os.name == "posix" else mp.get_context()
         with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
-            futs = {ex.submit(_simulate_trial, trials[i], params, v): (i, r) for i, r, v in tasks}
+            futs = {
+                ex.submit(_simulate_trials, tuple(trials[i] for i in idx), params, v): (idx, r) for idx, r, v in tasks
+            }
             for fut in as_completed(futs):
-                runs[futs[fut]] = fut.result()
+                idx, r = futs[fut]
+                for i, res in zip(idx, fut.result(), strict=True):
+                    runs[i, r] = res
                 if bar is not None:
-                    bar.update(1)
+                    bar.update(len(idx))
     if bar is not None:
         bar.close()
     results = []

@@ -12,6 +12,7 @@ from pushrecovery.calibration.cost import (
     LocalEvaluator,
     particle_costs,
     simulate_task,
+    simulate_tasks,
     trial_cost,
 )
 from pushrecovery.calibration.optimize import REFERENCE_PSO_OPTIONS, CalibrationResult, calibrate, write_history_plot
@@ -25,6 +26,7 @@ __all__ = [
     "calibrate",
     "particle_costs",
     "simulate_task",
+    "simulate_tasks",
     "trial_cost",
     "write_history_plot",
 ]

@@ -42,9 +42,11 @@ Evaluators decide where the (particle, trial) simulations run:
 * :class:`DaskEvaluator` — on a ``dask.distributed`` cluster (``client.map``), given a
   scheduler address or a :class:`distributed.Client`.
 
-Both run :func:`simulate_task`, a module-level function, so that dask workers can import
-it; both return the results in task order, and the costs are combined here, in the
-calling process, in the same order.
+Both run :func:`simulate_tasks`, a module-level function, so that dask workers can import
+it, one task per (parameter set, body): a body's trials share the quiet standing before
+their pushes, simulated once (the outcomes are those of separate runs, to the last bit).
+Both return the results in task order, and the costs are combined here, in the calling
+process, in the same order.
 """
 
 from __future__ import annotations
@@ -168,34 +170,79 @@ def simulate_task(task: tuple) -> dict:
     are compiled once per body and process (the controller sets everything that depends
     on the parameters, foot friction included, on every run).
     """
-    from pushrecovery.api import simulate
+    trial, params, sim = task
+    return simulate_tasks(((trial,), params, sim))[0]
+
+
+def simulate_tasks(task: tuple) -> list[dict]:
+    """:func:`simulate_task` of every trial of a ``(trials, params, sim)`` task, in order.
+
+    Trials of one body share their quiet standing before the push
+    (:func:`pushrecovery.api.simulate_many`): the outcomes are those of one
+    :func:`simulate_task` each, to the last bit.
+    """
+    from pushrecovery.api import simulate_many
     from pushrecovery.body.character import make_character
     from pushrecovery.data.scenario import run_series_errors, trial_scenario
 
-    trial, params, sim = task
-    scen = trial_scenario(trial, sim=sim, params=params)
-    key = (scen.body, scen.physics)
-    ch = _CHARACTERS.get(key)
-    if ch is None:
-        ch = _CHARACTERS[key] = make_character(scen.body, scen.physics)
-    res = simulate(scen, character=ch)
-    s, rec = res.summary, res.recording
-    dt = rec.dt or 0.0
-    mgh = scen.body.mass * 9.81 * scen.body.height
-    out = {
-        "outcome": s["outcome"],
-        "stepped": bool(s["n_steps"] > 0),
-        "displacement": float(s["final_com_displacement_m"]),
-        "peak_speed": float(s["peak_com_speed_m_s"]),
-        "pre_step_speed": float(s["peak_com_speed_before_step_m_s"]),
-        "at_rest": s["time_to_rest_s"] is not None,
-        # eqs. 14-15 integrated over the run (rectangle rule at the control period)
-        "angle_error": float(np.sum((rec.target - rec.angle) ** 2) * dt),  # [rad^2 s]
-        "effort": float(np.sum((rec.torque / mgh) ** 2) * dt),  # [s]
-    }
-    series = run_series_errors(trial, rec, s)
-    if series is not None:
-        out.update(series)
+    trials, params, sim = task
+    scens = [trial_scenario(trial, sim=sim, params=params) for trial in trials]
+    by_body: dict[tuple, list[int]] = {}
+    for i, scen in enumerate(scens):
+        by_body.setdefault((scen.body, scen.physics), []).append(i)
+    outs: list[dict | None] = [None] * len(scens)
+    for key, idx in by_body.items():
+        ch = _CHARACTERS.get(key)
+        if ch is None:
+            ch = _CHARACTERS[key] = make_character(*key)
+        for i, res in zip(idx, simulate_many([scens[i] for i in idx], character=ch), strict=True):
+            s, rec = res.summary, res.recording
+            dt = rec.dt or 0.0
+            mgh = scens[i].body.mass * 9.81 * scens[i].body.height
+            out = {
+                "outcome": s["outcome"],
+                "stepped": bool(s["n_steps"] > 0),
+                "displacement": float(s["final_com_displacement_m"]),
+                "peak_speed": float(s["peak_com_speed_m_s"]),
+                "pre_step_speed": float(s["peak_com_speed_before_step_m_s"]),
+                "at_rest": s["time_to_rest_s"] is not None,
+                # eqs. 14-15 integrated over the run (rectangle rule at the control period)
+                "angle_error": float(np.sum((rec.target - rec.angle) ** 2) * dt),  # [rad^2 s]
+                "effort": float(np.sum((rec.torque / mgh) ** 2) * dt),  # [s]
+            }
+            series = run_series_errors(trials[i], rec, s)
+            if series is not None:
+                out.update(series)
+            outs[i] = out
+    return outs
+
+
+def body_tasks(trials: Sequence[Trial], params: ModelParams, sim) -> tuple[list[tuple], list[list[int]]]:
+    """One :func:`simulate_tasks` task per body among ``trials`` (in order of first
+    appearance), and the trials' indices in each."""
+    groups: dict[tuple[float, float], list[int]] = {}
+    for i, t in enumerate(trials):
+        groups.setdefault((t.height, t.mass), []).append(i)
+    idx = list(groups.values())
+    return [(tuple(trials[i] for i in g), params, sim) for g in idx], idx
+
+
+def _map_by_body(evaluator, trials: Sequence[Trial], params_list, sim) -> list[list[dict]]:
+    """Outcomes ``[params][trial]`` of every parameter set on every trial, one task per
+    (parameter set, body) so that a body's trials share their quiet standing."""
+    tasks, where = [], []
+    for p in params_list:
+        t, idx = body_tasks(trials, p, sim)
+        tasks += t
+        where.append(idx)
+    flat = iter(evaluator.map(simulate_tasks, tasks))
+    out = []
+    for idx in where:
+        row: list[dict | None] = [None] * len(trials)
+        for g in idx:
+            for i, o in zip(g, next(flat), strict=True):
+                row[i] = o
+        out.append(row)
     return out
 
 
@@ -347,8 +394,7 @@ def trial_cost(
     """
     sim = _sim_config(sim)
     ev = evaluator or LocalEvaluator(1)
-    outcomes = ev.map(simulate_task, [(t, params, sim) for t in trials])
-    return combine(trials, outcomes, weights)
+    return combine(trials, _map_by_body(ev, trials, [params], sim)[0], weights)
 
 
 def vector_params(x: np.ndarray, names: tuple[str, ...], base_params: ModelParams) -> ModelParams:
@@ -373,11 +419,7 @@ def particle_outcomes(
     if not trials:
         raise PushRecoveryError("the calibration cost needs at least one trial")
     sim = _sim_config(sim)
-    params = [vector_params(x, names, base_params) for x in X]
-    tasks = [(t, p, sim) for p in params for t in trials]
-    flat = evaluator.map(simulate_task, tasks)
-    n = len(trials)
-    return [flat[i * n : (i + 1) * n] for i in range(len(params))]
+    return _map_by_body(evaluator, trials, [vector_params(x, names, base_params) for x in X], sim)
 
 
 def particle_costs(
@@ -409,6 +451,7 @@ __all__ = [
     "particle_costs",
     "particle_outcomes",
     "simulate_task",
+    "simulate_tasks",
     "trial_cost",
     "trial_error",
     "vector_params",

@@ -18,8 +18,11 @@ such a run ends as ``diverged`` rather than looking fine.
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 import math
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
@@ -29,6 +32,7 @@ from pushrecovery.body.character import Character
 from pushrecovery.body.sensors import SensorMap
 from pushrecovery.control.base import FALLEN, STANDING, Controller
 from pushrecovery.control.pd import PDControl, actuator_gains, set_actuator_gains
+from pushrecovery.errors import PushRecoveryError
 from pushrecovery.push.push import Push, apply_push
 from pushrecovery.sim.config import SimConfig, substeps
 from pushrecovery.sim.recording import Recording
@@ -79,7 +83,6 @@ class Simulation:
         self.config = config
         self.variability = variability if variability is not None and variability.active else None
         self.n_sub = substeps(config.control_period, character.physics.timestep)
-        from pushrecovery.errors import PushRecoveryError
 
         if self.variability is not None and self.variability.senses and not getattr(controller, "perceives_com", False):
             raise PushRecoveryError(
@@ -104,50 +107,77 @@ class Simulation:
 
     def run(self, data: mujoco.MjData | None = None) -> tuple[Recording, RunEvents]:
         """Simulate ``config.duration`` seconds from quiet standing (or from ``data``)."""
+        run = self._start(data)
+        self._advance(run, run.n_ticks)
+        return self._finish(run)
+
+    def first_push_tick(self) -> int:
+        """Index of the first tick the push acts in (the tick count for no push): every
+        tick before it is the same whatever the push's force, length and direction."""
+        n_ticks = _tick_count(self.config)
+        if self.push is None:
+            return n_ticks
+        tc = self.config.control_period
+        return next((k for k in range(n_ticks) if self.push.start - tc < k * tc), n_ticks)
+
+    # -- the loop, in three parts so that runs can share their first ticks (run_shared)
+    def _start(self, data: mujoco.MjData | None) -> _RunState:
         ch, cfg = self.character, self.config
         m = ch.model
         d = data if data is not None else ch.new_data()
-        tc = cfg.control_period
-        n_ticks = int(math.floor(cfg.duration / tc + 1e-9)) + 1
-        rec = Recording.allocate(n_ticks, m.nq, m.nv, m.nsensordata)
-        pd = PDControl(*actuator_gains(m))
+        n_ticks = _tick_count(cfg)
+        run = _RunState(d=d, n_ticks=n_ticks, t_start=d.time)
+        run.rec = Recording.allocate(n_ticks, m.nq, m.nv, m.nsensordata)
+        run.pd = PDControl(*actuator_gains(m))
         self.controller.reset(d)
-        motor = perception = None
         noise = self.variability
         if noise is not None:
             rng = np.random.default_rng(noise.seed)  # perception draws first each tick, then the motor noise
-            perception = PerceptionNoise(rng, noise, cfg.control_period) if noise.senses else None
-            motor = MotorNoise(rng, noise, m.nu, cfg.control_period) if noise.torque_noise > 0.0 else None
+            run.perception = PerceptionNoise(rng, noise, cfg.control_period) if noise.senses else None
+            run.motor = MotorNoise(rng, noise, m.nu, cfg.control_period) if noise.torque_noise > 0.0 else None
         if getattr(self.controller, "perceives_com", False):
-            self.controller.perception = perception  # None: no noise left over from an earlier run
-        events = RunEvents()
+            self.controller.perception = run.perception  # None: no noise left over from an earlier run
+        run.controller = self.controller
+        return run
+
+    def _advance(self, run: _RunState, until: int) -> None:
+        """Run the ticks ``run.k`` .. ``until - 1`` (fewer where the run ends)."""
+        if run.done:
+            return
+        ch, cfg = self.character, self.config
+        m = ch.model
+        d, rec, pd, motor, events, controller = run.d, run.rec, run.pd, run.motor, run.events, run.controller
+        tc = cfg.control_period
+        n_ticks = run.n_ticks
         sensors = SensorMap.of(m)
         ground = sensors.has_ground
         low_com = cfg.fall_com_fraction * ch.com_height
-        stop_at = None
-        impulse = 0.0
+        stop_at, impulse = run.stop_at, run.impulse
         push = self.push
+        push_force = None
         if push is not None:  # mean force of every tick's interval, exact impulse
             push_force = push.mean_forces(np.arange(n_ticks) * tc, tc)
         n_sub = self.n_sub
-        t_start = d.time
-        controller = self.controller
+        t_start = run.t_start
         has_extras = type(controller).extras is not Controller.extras
-        extras_names: list[str] | None = None
+        extras_names, extras_rows = run.extras_names, run.extras_rows
         com_z = d.subtree_com[0, 2:3]  # view: CoM height of the current step
         half_dt = 0.5 * m.opt.timestep
         rest_needed = cfg.stop_after_rest  # early stop once at rest after the push
         quiet_from = push.end if push is not None else cfg.settle
         rest2 = cfg.rest_speed**2
-        rest_since = rest_at = None
-        ttbos = None  # the controller's recorded TtBoS, once it reports one
+        rest_since, rest_at = run.rest_since, run.rest_at
+        # the controller's recorded TtBoS, once it reports one
+        ttbos = None if extras_names is None else rec.extras.get("step_ttbos_s", rec.extras.get("ttbos_s"))
         i_vel = sensors.com_vel.start
         if ground:
             i_all, i_right, i_left = (sensors.floor_contacts.start, sensors.grf[0].start, sensors.grf[1].start)
+        done = False
+        k = run.k
         # Hot loop: copies into preallocated arrays and the controller's own work only;
         # everything derivable (CoM, feet, angles, XCoM) is computed after the run from
         # the recorded state and sensor values.
-        for k in range(n_ticks):
+        while k < until:
             t = k * tc
             mujoco.mj_step1(m, d)
             rec.qpos[k] = d.qpos
@@ -183,12 +213,14 @@ class Simulation:
             rec.torque[k] = d.actuator_force
             rec.sensordata[k] = d.sensordata
             rec.n = k + 1
+            k += 1
             if d.time < t_start + t + half_dt:
                 # MuJoCo reset the state (bad acceleration or non-finite numbers).
                 events.diverged_time, events.diverged_reason = t, _divergence(d) or "state reset by MuJoCo"
+                done = True
                 break
             # cheap test first (contact counts, CoM height); the reason only on a fall
-            sd = rec.sensordata[k]
+            sd = rec.sensordata[k - 1]
             if (
                 events.fall_time is None
                 and ground
@@ -199,35 +231,140 @@ class Simulation:
                     events.fall_time, events.fall_reason = t, reason
                     stop_at = t + cfg.after_fall
             if stop_at is not None and t >= stop_at - 1e-12:
+                done = True
                 break
-            if rest_needed is not None and t >= quiet_from and rec.state[k] == STANDING:
+            if rest_needed is not None and t >= quiet_from and rec.state[k - 1] == STANDING:
                 # at rest: slow, and not creeping toward the edge of the support (a slow
                 # creep can end in a late step: the controller's TtBoS, where it gives one,
                 # must be at least REST_TTBOS)
                 # and settled: the CoM within REST_DRIFT of where the rest began (a body
                 # still creeping back over its feet would end elsewhere)
-                v = rec.sensordata[k, i_vel : i_vel + 2]
-                slow = v[0] * v[0] + v[1] * v[1] < rest2 and (ttbos is None or ttbos[k] >= REST_TTBOS)
+                v = rec.sensordata[k - 1, i_vel : i_vel + 2]
+                slow = v[0] * v[0] + v[1] * v[1] < rest2 and (ttbos is None or ttbos[k - 1] >= REST_TTBOS)
                 if not slow:
                     rest_since = None
                 elif rest_since is None or math.hypot(*(d.subtree_com[0, :2] - rest_at)) > REST_DRIFT:
                     rest_since, rest_at = t, d.subtree_com[0, :2].copy()
                 if rest_since is not None and t - rest_since >= rest_needed - 1e-12:
+                    done = True
                     break
             elif rest_needed is not None:
                 rest_since = None
-            if k < n_ticks - 1 and n_sub > 1:
+            if k < n_ticks and n_sub > 1:
                 mujoco.mj_step(m, d, nstep=n_sub - 1)
+        run.k, run.done = k, done or k >= n_ticks
+        run.pd, run.stop_at, run.impulse = pd, stop_at, impulse
+        run.rest_since, run.rest_at = rest_since, rest_at
+        run.extras_names, run.extras_rows = extras_names, extras_rows
+
+    def _finish(self, run: _RunState) -> tuple[Recording, RunEvents]:
+        d, rec, events = run.d, run.rec, run.events
+        tc = self.config.control_period
         if events.diverged_time is None:
             bad = _divergence(d)
             if bad is not None:
                 events.diverged_time, events.diverged_reason = float(rec.n - 1) * tc, bad
-        rec.time[:] = np.arange(n_ticks) * tc
+        rec.time[:] = np.arange(run.n_ticks) * tc
         events.warnings = {mujoco.mjtWarning(i).name: int(n) for i, n in enumerate(d.warning.number) if n}
-        events.applied_impulse = impulse
+        events.applied_impulse = run.impulse
         out = rec.trim()
-        derive_series(ch, out, sensors)
+        derive_series(self.character, out, SensorMap.of(self.character.model))
         return out, events
+
+    def _fork(self, run: _RunState) -> _RunState:
+        """A copy of ``run`` (another simulation's, on the same character) that goes on
+        under this simulation's push, controller slot and events: MjData, recording,
+        controller state, noise generators and the model fields a run writes (actuator
+        gains, foot friction) as they were when ``run`` was paused."""
+        m = self.character.model
+        memo = {id(self.character): self.character, id(m): m}
+        fields = (run.d, run.rec, run.pd, run.controller, run.perception, run.motor, run.events, run.extras_rows)
+        d, rec, pd, controller, perception, motor, events, rows = copy.deepcopy(fields, memo)
+        if rows is not None:  # the named series are views of the row table again
+            rec.extras = {a: rows[:, j] for j, a in enumerate(run.extras_names)}
+        for name, value in run.model_fields.items():
+            getattr(m, name)[:] = value
+        new = dataclasses.replace(
+            run, d=d, rec=rec, pd=pd, controller=controller, perception=perception, motor=motor, events=events
+        )
+        new.extras_rows = rows
+        new.extras_names = None if run.extras_names is None else list(run.extras_names)
+        new.rest_at = None if run.rest_at is None else run.rest_at.copy()
+        self.controller = controller
+        return new
+
+
+#: model fields a run writes (PD gains each time the controller changes them, foot
+#: friction when a recovery controller is built): restored when a shared run forks
+_RUN_MODEL_FIELDS = ("actuator_gainprm", "actuator_biasprm", "geom_friction")
+
+
+@dataclass
+class _RunState:
+    """A run paused between two control ticks: ``k`` is the next tick."""
+
+    d: mujoco.MjData
+    n_ticks: int
+    t_start: float
+    k: int = 0
+    done: bool = False
+    rec: Recording | None = None
+    pd: PDControl | None = None
+    controller: Controller | None = None
+    perception: PerceptionNoise | None = None
+    motor: MotorNoise | None = None
+    events: RunEvents = field(default_factory=RunEvents)
+    stop_at: float | None = None
+    impulse: float = 0.0
+    rest_since: float | None = None
+    rest_at: np.ndarray | None = None
+    extras_names: list[str] | None = None
+    extras_rows: np.ndarray | None = None
+    model_fields: dict[str, np.ndarray] = field(default_factory=dict)
+
+
+def _tick_count(cfg: SimConfig) -> int:
+    return int(math.floor(cfg.duration / cfg.control_period + 1e-9)) + 1
+
+
+def run_shared(sims: Sequence[Simulation]) -> list[tuple[Recording, RunEvents]]:
+    """``[s.run() for s in sims]``, the same to the last bit, with the ticks before the
+    first push simulated once.
+
+    The simulations must be of one character with equal loop settings, controllers built
+    the same way (the same class and parameters) and the same variability; they may differ
+    in their push alone. Until the first push acts every such run is the same, so that
+    part is run once (on ``sims[0]``) and copied for each (:meth:`Simulation._fork`). A
+    simulation without a push is run on its own.
+    """
+    sims = list(sims)
+    out: list[tuple[Recording, RunEvents] | None] = [None] * len(sims)
+    pushed = [i for i, s in enumerate(sims) if s.push is not None]
+    for i in sorted(set(range(len(sims))) - set(pushed)):
+        out[i] = sims[i].run()
+    if not pushed:
+        return out
+    first = sims[pushed[0]]
+    for i in pushed[1:]:
+        s = sims[i]
+        if not (
+            s.character is first.character
+            and s.config == first.config
+            and type(s.controller) is type(first.controller)
+            and getattr(s.controller, "p", None) == getattr(first.controller, "p", None)
+            and s.variability == first.variability
+        ):
+            raise PushRecoveryError("run_shared: the simulations differ in more than their push")
+    until = min(sims[i].first_push_tick() for i in pushed)
+    prefix = first._start(None)
+    first._advance(prefix, until)
+    m = first.character.model
+    prefix.model_fields = {name: getattr(m, name).copy() for name in _RUN_MODEL_FIELDS}
+    for i in pushed:
+        run = sims[i]._fork(prefix)
+        sims[i]._advance(run, run.n_ticks)
+        out[i] = sims[i]._finish(run)
+    return out
 
 
 def _fall_reason(sensors: SensorMap, sd: np.ndarray, com_z: float, low_com: float) -> str | None:
