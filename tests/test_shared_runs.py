@@ -83,7 +83,9 @@ def test_sharing_is_refused_for_runs_that_differ_in_more_than_their_push(charact
 
 def test_calibration_tasks_of_several_bodies_give_the_outcomes_of_single_tasks():
     def trial(subject, height, mass, force, angle):
-        return Trial(subject, 0, "PH90_1", "H", angle, mass, height, True, 0.25 * force, force, 0.5, None, 0.8, 0.3, 0.0, 0.1, 0)
+        return Trial(
+            subject, 0, "PH90_1", "H", angle, mass, height, True, 0.25 * force, force, 0.5, None, 0.8, 0.3, 0.0, 0.1, 0
+        )
 
     trials = (
         trial("A", 1.62, 58.0, 90.0, 90.0),
