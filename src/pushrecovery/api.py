@@ -171,11 +171,16 @@ def simulate_many(scenarios, character: Character | None = None) -> list[Result]
         first = scenarios[idx[0]]
         ch = character or make_character(first.body, first.physics)
         pushes, sims = [], []
+        shared = None  # the pushed runs' controller: each of them runs on a copy (run_shared)
         for i in idx:
             s = scenarios[i]
             push = resolve_push(s.push, ch, gain=s.params.a_PUSH) if s.push is not None else None
             pushes.append(push)
-            sims.append(Simulation(ch, make_controller(s, ch), push, s.sim, s.variability))
+            if push is None:
+                controller = make_controller(s, ch)
+            else:
+                controller = shared = shared or make_controller(s, ch)
+            sims.append(Simulation(ch, controller, push, s.sim, s.variability))
         for i, push, (rec, events) in zip(idx, pushes, run_shared(sims), strict=True):
             s = scenarios[i]
             summary = summarize(rec, events, push, s.sim.rest_speed)

@@ -47,6 +47,7 @@ The numbers come from::
 
 from __future__ import annotations
 
+import functools
 import math
 from pathlib import Path
 
@@ -66,8 +67,11 @@ _P_BRACKET = (0.06, 90.0)  # within PushConfig's exponent range
 def power_sine_exponent(ratio: float) -> float:
     """Exponent p of the power sine whose area S(1) is ``ratio``."""
     lo, hi = AREA_RATIO_RANGE
-    ratio = check_range("push area ratio S(1) = impulse / (peak force · duration)", ratio, lo, hi)
+    return _power_sine_exponent(check_range("push area ratio S(1) = impulse / (peak force · duration)", ratio, lo, hi))
 
+
+@functools.lru_cache(maxsize=4096)  # a calibration asks for each trial's on every particle
+def _power_sine_exponent(ratio: float) -> float:
     def err(logp: float) -> float:
         return Profile("power-sine", exponent=math.exp(logp)).area - ratio
 
