@@ -108,3 +108,9 @@ def test_a_shared_run_restores_the_model_fields_another_run_changed():
     alone = [simulate(s, character=ch) for s in scens]
     make_controller(dataclasses.replace(scens[0], params=ModelParams(S=0.1)), ch)  # changes the foot friction
     assert [_same(a, b) for a, b in zip(alone, simulate_many(scens, character=ch), strict=True)] == [True, True]
+
+
+def test_simulate_many_refuses_a_character_of_another_body(character):
+    scen = Scenario(body=SMALL, push=PushConfig(force=80, duration=0.4, angle=90), sim=SIM)
+    with pytest.raises(PushRecoveryError, match="not the character's"):
+        simulate_many([scen], character=character)

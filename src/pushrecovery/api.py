@@ -169,6 +169,11 @@ def simulate_many(scenarios, character: Character | None = None) -> list[Result]
     results: list[Result | None] = [None] * len(scenarios)
     for idx in groups.values():
         first = scenarios[idx[0]]
+        if character is not None and (first.body, first.physics) != (character.body, character.physics):
+            raise PushRecoveryError(
+                f"simulate_many: scenario {idx[0]}'s body {first.body} is not the character's {character.body} "
+                "(or its physics differ): pass no character, or one per body"
+            )
         ch = character or make_character(first.body, first.physics)
         pushes, sims = [], []
         shared = None  # the pushed runs' controller: each of them runs on a copy (run_shared)
