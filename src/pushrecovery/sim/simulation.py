@@ -14,6 +14,11 @@ Computing the control between ``mj_step1`` and ``mj_step2`` makes the Jacobians 
 ``subtree_com`` it reads belong to the state being integrated. MuJoCo silently resets a
 diverged state (``mjWARN_BADQACC``); the warning counters are checked every tick so
 such a run ends as ``diverged`` rather than looking fine.
+
+Runs that differ only in their push are the same run until the push acts: the quiet
+standing before it (1 s of a trial scenario). :func:`run_shared` simulates those ticks
+once and copies the paused run for each push (:meth:`Simulation._fork`); the results are
+those of one :meth:`Simulation.run` each, to the last bit.
 """
 
 from __future__ import annotations
