@@ -145,21 +145,27 @@ def simulate(scenario: Scenario | None = None, character: Character | None = Non
     ch = character or make_character(scenario.body, scenario.physics)
     push = resolve_push(scenario.push, ch, gain=scenario.params.a_PUSH) if scenario.push is not None else None
     sim = Simulation(ch, make_controller(scenario, ch), push, scenario.sim, scenario.variability)
-    rec, events = sim.run()
+    return _result(scenario, ch, push, *sim.run())
+
+
+def _result(scenario: Scenario, ch: Character, push: Push | None, rec: Recording, events: RunEvents) -> Result:
+    """The :class:`Result` of a finished run, with its summary."""
     summary = summarize(rec, events, push, scenario.sim.rest_speed)
     summary["inputs"] = scenario.as_dict()
     summary["pushrecovery_version"] = __version__
     return Result(scenario, ch, push, rec, events, summary)
 
 
-def simulate_many(scenarios, character: Character | None = None) -> list[Result]:
+def simulate_many(scenarios, character: Character | None = None, characters: dict | None = None) -> list[Result]:
     """``[simulate(s, character) for s in scenarios]``, the same to the last bit, faster.
 
     Scenarios that differ in their push alone (the same body, physics, loop settings,
     controller, parameters and variability) share the character and the ticks before
     their first push (the quiet standing from t = 0, 1 s of a trial scenario), which are
     simulated once for the group (:func:`pushrecovery.sim.simulation.run_shared`).
-    ``character``, where given, must be the one all the scenarios' bodies build.
+    ``character``, where given, must be the one all the scenarios' bodies build;
+    ``characters``, where given, is a cache ``(body, physics) -> Character`` that is
+    read and filled (a worker's, so that it compiles each body once).
     """
     scenarios = list(scenarios)
     groups: dict[tuple, list[int]] = {}
@@ -169,12 +175,20 @@ def simulate_many(scenarios, character: Character | None = None) -> list[Result]
     results: list[Result | None] = [None] * len(scenarios)
     for idx in groups.values():
         first = scenarios[idx[0]]
-        if character is not None and (first.body, first.physics) != (character.body, character.physics):
-            raise PushRecoveryError(
-                f"simulate_many: scenario {idx[0]}'s body {first.body} is not the character's {character.body} "
-                "(or its physics differ): pass no character, or one per body"
-            )
-        ch = character or make_character(first.body, first.physics)
+        body = (first.body, first.physics)
+        if character is not None:
+            if body != (character.body, character.physics):
+                raise PushRecoveryError(
+                    f"simulate_many: scenario {idx[0]}'s body {first.body} is not the character's {character.body} "
+                    "(or its physics differ): pass no character, or one per body"
+                )
+            ch = character
+        elif characters is not None:
+            ch = characters.get(body)
+            if ch is None:
+                ch = characters[body] = make_character(*body)
+        else:
+            ch = make_character(*body)
         pushes, sims = [], []
         shared = None  # the pushed runs' controller: each of them runs on a copy (run_shared)
         for i in idx:
@@ -186,12 +200,8 @@ def simulate_many(scenarios, character: Character | None = None) -> list[Result]
             else:
                 controller = shared = shared or make_controller(s, ch)
             sims.append(Simulation(ch, controller, push, s.sim, s.variability))
-        for i, push, (rec, events) in zip(idx, pushes, run_shared(sims), strict=True):
-            s = scenarios[i]
-            summary = summarize(rec, events, push, s.sim.rest_speed)
-            summary["inputs"] = s.as_dict()
-            summary["pushrecovery_version"] = __version__
-            results[i] = Result(s, ch, push, rec, events, summary)
+        for i, push, run in zip(idx, pushes, run_shared(sims), strict=True):
+            results[i] = _result(scenarios[i], ch, push, *run)
     return results
 
 

@@ -111,7 +111,7 @@ class SweepSpec:
         }
 
 
-_WORKER_CHARACTER = {}
+_WORKER_CHARACTER: dict = {}  # (body, physics) -> this worker's Character (simulate_many's cache)
 
 
 #: most cells in one worker task: a task's cells with the same run length and seed
@@ -138,13 +138,8 @@ def _run_cells(spec: SweepSpec, cells: list[tuple[float, float, int]]) -> list[d
     as :func:`_run_cell` of each, sharing the quiet standing before the push
     (:func:`pushrecovery.api.simulate_many`)."""
     from pushrecovery.api import Scenario, simulate_many
-    from pushrecovery.body.character import make_character
     from pushrecovery.push.push import PushConfig
 
-    key = (spec.body,)
-    ch = _WORKER_CHARACTER.get(key)
-    if ch is None:
-        ch = _WORKER_CHARACTER[key] = make_character(spec.body)
     scens = [
         Scenario(
             body=spec.body,
@@ -156,7 +151,7 @@ def _run_cells(spec: SweepSpec, cells: list[tuple[float, float, int]]) -> list[d
         for force, duration, seed in cells
     ]
     rows = []
-    for (force, duration, seed), r in zip(cells, simulate_many(scens, character=ch), strict=True):
+    for (force, duration, seed), r in zip(cells, simulate_many(scens, characters=_WORKER_CHARACTER), strict=True):
         s = r.summary
         rows.append(
             {

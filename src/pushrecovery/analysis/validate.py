@@ -89,7 +89,7 @@ EXERTIONS = (
     "ankle_dorsiflexion",
 )
 
-_CHARACTERS: dict = {}
+_CHARACTERS: dict = {}  # (body, physics) -> this worker's Character (simulate_many's cache)
 REF_BODY = (70.0, 1.70)  #: body (mass [kg], height [m]) of the torque-surface figures
 
 
@@ -104,22 +104,17 @@ def _simulate_trial(trial: Trial, params: ModelParams, variability=None) -> dict
 
 
 def _simulate_trials(trials: tuple[Trial, ...], params: ModelParams, variability=None) -> list[dict]:
-    """:func:`_simulate_trial` of trials of one body, in order, sharing their quiet
-    standing before the push (:func:`pushrecovery.api.simulate_many`; the same to the
+    """:func:`_simulate_trial` of each trial, in order; trials of one body share their
+    quiet standing before the push (:func:`pushrecovery.api.simulate_many`; the same to the
     last bit as one run each)."""
     from pushrecovery.api import simulate_many
-    from pushrecovery.body.character import make_character
     from pushrecovery.data.scenario import trial_scenario, trial_sim_config
 
     scens = [trial_scenario(trial, sim=trial_sim_config(), params=params) for trial in trials]
     if variability is not None:
         scens = [dataclasses.replace(scen, variability=variability) for scen in scens]
-    if len({scen.body for scen in scens}) != 1:
-        raise PushRecoveryError("_simulate_trials: the trials of one task must share one body")
-    ch = _CHARACTERS.get(scens[0].body)
-    if ch is None:
-        ch = _CHARACTERS[scens[0].body] = make_character(scens[0].body)
-    return [_trial_result(t, r) for t, r in zip(trials, simulate_many(scens, character=ch), strict=True)]
+    results = simulate_many(scens, characters=_CHARACTERS)
+    return [_trial_result(t, r) for t, r in zip(trials, results, strict=True)]
 
 
 def _trial_result(trial: Trial, r) -> dict:

@@ -154,7 +154,7 @@ def joint_stage_error(outcome: dict, weights: JointStageWeights) -> float:
 
 # ---------------------------------------------------------------- one simulation
 
-_CHARACTERS: dict = {}
+_CHARACTERS: dict = {}  # (body, physics) -> this worker's Character (simulate_many's cache)
 
 
 def simulate_task(task: tuple) -> dict:
@@ -182,38 +182,30 @@ def simulate_tasks(task: tuple) -> list[dict]:
     :func:`simulate_task` each, to the last bit.
     """
     from pushrecovery.api import simulate_many
-    from pushrecovery.body.character import make_character
     from pushrecovery.data.scenario import run_series_errors, trial_scenario
 
     trials, params, sim = task
     scens = [trial_scenario(trial, sim=sim, params=params) for trial in trials]
-    by_body: dict[tuple, list[int]] = {}
-    for i, scen in enumerate(scens):
-        by_body.setdefault((scen.body, scen.physics), []).append(i)
-    outs: list[dict | None] = [None] * len(scens)
-    for key, idx in by_body.items():
-        ch = _CHARACTERS.get(key)
-        if ch is None:
-            ch = _CHARACTERS[key] = make_character(*key)
-        for i, res in zip(idx, simulate_many([scens[i] for i in idx], character=ch), strict=True):
-            s, rec = res.summary, res.recording
-            dt = rec.dt or 0.0
-            mgh = scens[i].body.mass * 9.81 * scens[i].body.height
-            out = {
-                "outcome": s["outcome"],
-                "stepped": bool(s["n_steps"] > 0),
-                "displacement": float(s["final_com_displacement_m"]),
-                "peak_speed": float(s["peak_com_speed_m_s"]),
-                "pre_step_speed": float(s["peak_com_speed_before_step_m_s"]),
-                "at_rest": s["time_to_rest_s"] is not None,
-                # eqs. 14-15 integrated over the run (rectangle rule at the control period)
-                "angle_error": float(np.sum((rec.target - rec.angle) ** 2) * dt),  # [rad^2 s]
-                "effort": float(np.sum((rec.torque / mgh) ** 2) * dt),  # [s]
-            }
-            series = run_series_errors(trials[i], rec, s)
-            if series is not None:
-                out.update(series)
-            outs[i] = out
+    outs = []
+    for trial, scen, res in zip(trials, scens, simulate_many(scens, characters=_CHARACTERS), strict=True):
+        s, rec = res.summary, res.recording
+        dt = rec.dt or 0.0
+        mgh = scen.body.mass * 9.81 * scen.body.height
+        out = {
+            "outcome": s["outcome"],
+            "stepped": bool(s["n_steps"] > 0),
+            "displacement": float(s["final_com_displacement_m"]),
+            "peak_speed": float(s["peak_com_speed_m_s"]),
+            "pre_step_speed": float(s["peak_com_speed_before_step_m_s"]),
+            "at_rest": s["time_to_rest_s"] is not None,
+            # eqs. 14-15 integrated over the run (rectangle rule at the control period)
+            "angle_error": float(np.sum((rec.target - rec.angle) ** 2) * dt),  # [rad^2 s]
+            "effort": float(np.sum((rec.torque / mgh) ** 2) * dt),  # [s]
+        }
+        series = run_series_errors(trial, rec, s)
+        if series is not None:
+            out.update(series)
+        outs.append(out)
     return outs
 
 

@@ -289,14 +289,19 @@ class Simulation:
             rec.extras = {a: rows[:, j] for j, a in enumerate(run.extras_names)}
         for name, value in run.model_fields.items():
             getattr(m, name)[:] = value
-        new = dataclasses.replace(
-            run, d=d, rec=rec, pd=pd, controller=controller, perception=perception, motor=motor, events=events
-        )
-        new.extras_rows = rows
-        new.extras_names = None if run.extras_names is None else list(run.extras_names)
-        new.rest_at = None if run.rest_at is None else run.rest_at.copy()
         self.controller = controller
-        return new
+        return dataclasses.replace(
+            run,
+            d=d,
+            rec=rec,
+            pd=pd,
+            controller=controller,
+            perception=perception,
+            motor=motor,
+            events=events,
+            extras_rows=rows,
+            rest_at=None if run.rest_at is None else run.rest_at.copy(),
+        )
 
 
 #: model fields a run writes (PD gains each time the controller changes them, foot
