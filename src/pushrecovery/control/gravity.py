@@ -51,19 +51,17 @@ class GravityCompensation:
         w = mask[keep] * model.body_mass[self.bodies][None, :]  # (k, n_limb) [kg]
         self.weight = w * -g[2]  # (k, n_limb) [N]
         self.load = self.weight.sum(axis=1)  # (k,) [N]
-        # Full-width forms, so the tick's work is three small matrix products over the
-        # whole xipos / xanchor / xaxis arrays instead of fancy-index gathers.
+        # Full width, so the weighted sum is one small matrix product over the whole
+        # xipos array instead of a gather first.
         self._w_full = np.zeros((len(self.dofs), model.nbody))  # (k, nbody)
         self._w_full[:, self.bodies] = self.weight
-        self._select = np.zeros((len(self.dofs), model.njnt))  # (k, njnt), one 1 per row
-        self._select[np.arange(len(self.dofs)), self.jnt] = 1.0
         self._load_col = self.load[:, None]
 
     def hinge_torques(self, data: mujoco.MjData) -> np.ndarray:
         """(k,) compensation torques of the hinges ``self.dofs`` [N·m]."""
         # moments of the carried weight about each anchor: sum_i w_ki (p_i - r_k), (k, 3)
-        m = self._w_full @ data.xipos - self._load_col * (self._select @ data.xanchor)
-        a = self._select @ data.xaxis  # (k, 3)
+        m = self._w_full @ data.xipos - self._load_col * data.xanchor[self.jnt]
+        a = data.xaxis[self.jnt]  # (k, 3)
         return a[:, 0] * m[:, 1] - a[:, 1] * m[:, 0]
 
     def torques(self, data: mujoco.MjData) -> np.ndarray:

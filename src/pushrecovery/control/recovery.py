@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import operator
 
 import numpy as np
 
@@ -81,7 +82,9 @@ PASS_CLEARANCE = 0.4
 
 def _max_abs_diff(a: list[float], b: list[float]) -> float:
     """max |a_i - b_i| of two short float lists (plain floats: numpy costs more here)."""
-    return max(abs(x - y) for x, y in zip(a, b, strict=True))
+    if len(a) != len(b):
+        raise ValueError(f"lists of {len(a)} and {len(b)} values")
+    return max(map(abs, map(operator.sub, a, b)))
 
 
 def _finite(x: float) -> float:

@@ -70,6 +70,7 @@ class FootRootedChain:
         self.foot = model.body(f"foot_{side}").id
         self._jcom = np.empty((3, model.nv))
         self._jfoot = np.empty((3, model.nv))
+        self._jdiff = np.empty((3, model.nv))
 
     def jacobian(self, data: mujoco.MjData, jcom: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(3, 7) stance-leg and (3, 3) trunk columns of the foot-rooted CoM Jacobian.
@@ -80,8 +81,10 @@ class FootRootedChain:
         if jcom is None:
             jcom = com_jacobian(self.model, data, self._jcom)
         mujoco.mj_jac(self.model, data, self._jfoot, None, data.subtree_com[0], self.foot)
-        j_leg = jcom[:, self.leg_dof] - self._jfoot[:, self.leg_dof]
-        return j_leg, jcom[:, self.trunk_dof]
+        # whole rows, then one gather: cheaper than gathering both operands (the gathers
+        # keep numpy's column-major result, whose products the tests' figures came from)
+        np.subtract(jcom, self._jfoot, out=self._jdiff)
+        return self._jdiff[:, self.leg_dof], jcom[:, self.trunk_dof]
 
     def torques(self, data: mujoco.MjData, force: np.ndarray, trunk: bool = True, jac=None):
         """Torques (7,) on the stance leg and (3,) on the waist for a CoM force (3,) [N].
