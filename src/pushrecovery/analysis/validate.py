@@ -43,7 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pushrecovery.data.trials import CAPTURE_RATE, Trial
+from pushrecovery.data.trials import CAPTURE_RATE, Trial, indices_by_body
 from pushrecovery.errors import PushRecoveryError
 from pushrecovery.params import ModelParams
 from pushrecovery.sim.variability import Variability, check_repeats
@@ -198,9 +198,6 @@ def run_validation(
         raise PushRecoveryError(f"workers = {workers}: must be at least 1")
     check_repeats(repeats, variability)
     s0 = variability.seed if variability is not None else 0
-    by_body: dict[tuple[float, float], list[int]] = {}
-    for i, t in enumerate(trials):
-        by_body.setdefault((t.height, t.mass), []).append(i)
     # one task per repeat and group of at most GROUP_TRIALS trials of one body
     tasks = [
         (
@@ -208,7 +205,7 @@ def run_validation(
             r,
             dataclasses.replace(variability, seed=s0 + r) if variability is not None else None,
         )
-        for idx in by_body.values()
+        for idx in indices_by_body(trials)
         for j in range(0, len(idx), GROUP_TRIALS)
         for r in range(repeats)
     ]

@@ -61,7 +61,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pushrecovery.data.trials import Trial
+from pushrecovery.data.trials import Trial, indices_by_body
 from pushrecovery.errors import PushRecoveryError
 from pushrecovery.params import ModelParams, bounds_of
 
@@ -212,10 +212,7 @@ def simulate_tasks(task: tuple) -> list[dict]:
 def body_tasks(trials: Sequence[Trial], params: ModelParams, sim) -> tuple[list[tuple], list[list[int]]]:
     """One :func:`simulate_tasks` task per body among ``trials`` (in order of first
     appearance), and the trials' indices in each."""
-    groups: dict[tuple[float, float], list[int]] = {}
-    for i, t in enumerate(trials):
-        groups.setdefault((t.height, t.mass), []).append(i)
-    idx = list(groups.values())
+    idx = indices_by_body(trials)
     return [(tuple(trials[i] for i in g), params, sim) for g in idx], idx
 
 

@@ -392,6 +392,15 @@ def load_series(path: str | Path, rows: int | None = None) -> np.ndarray:
     return np.vstack(out)
 
 
+def indices_by_body(trials: list[Trial]) -> list[list[int]]:
+    """Indices of ``trials`` grouped by body (height, mass), groups in order of first
+    appearance: the trials whose runs can share their quiet standing before the push."""
+    groups: dict[tuple[float, float], list[int]] = {}
+    for i, t in enumerate(trials):
+        groups.setdefault((t.height, t.mass), []).append(i)
+    return list(groups.values())
+
+
 def subject_split(trials: list[Trial], fraction: float, seed: int) -> tuple[list[Trial], list[Trial]]:
     """Split trials subject-wise into (calibration, validation).
 
