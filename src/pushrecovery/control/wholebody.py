@@ -81,8 +81,9 @@ class FootRootedChain:
         if jcom is None:
             jcom = com_jacobian(self.model, data, self._jcom)
         mujoco.mj_jac(self.model, data, self._jfoot, None, data.subtree_com[0], self.foot)
-        # whole rows, then one gather: cheaper than gathering both operands (the gathers
-        # keep numpy's column-major result, whose products the tests' figures came from)
+        # whole rows, then one gather: cheaper than gathering both operands. The gather
+        # gives numpy's column-major layout, as before; a row-major take() would change
+        # the last bits of the products with these columns
         np.subtract(jcom, self._jfoot, out=self._jdiff)
         return self._jdiff[:, self.leg_dof], jcom[:, self.trunk_dof]
 
