@@ -229,3 +229,27 @@ def test_bad_arguments(trials):
         calibrate(trials, ("a_PUSH",), iters=1, bounds=((0.0,), (2.0,)))
     with pytest.raises(PushRecoveryError, match="optimizer"):
         calibrate(trials, ("a_PUSH",), iters=1, optimizer="ga")
+
+
+def test_a_checkpoint_that_cannot_be_written_keeps_the_last_one(tmp_path, monkeypatch):
+    """A full disk while the checkpoint is replaced: a one-line error, the previous
+    checkpoint whole (a resume starts from it) and no partial file beside it."""
+    import errno
+    import os
+
+    from pushrecovery.calibration.optimize import _atomic_write
+    from pushrecovery.errors import PushRecoveryError
+
+    ckpt = tmp_path / "checkpoint_cma.pkl"
+    _atomic_write(ckpt, b"iteration 3")
+
+    def full_disk(fd):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(os, "fsync", full_disk)
+    with pytest.raises(
+        PushRecoveryError, match="cannot write checkpoint .*: No space left on device; the previous one is unchanged"
+    ):
+        _atomic_write(ckpt, b"iteration 4")
+    assert ckpt.read_bytes() == b"iteration 3"
+    assert [p.name for p in tmp_path.iterdir()] == [ckpt.name]

@@ -283,6 +283,19 @@ def test_model_onto_a_folder(tmp_path):
     assert list(folder.iterdir()) == []
 
 
+def test_model_write_that_fails_past_the_folder_check(tmp_path, monkeypatch):
+    """A folder that looks writable but refuses the bytes (a full disk; /proc as root)
+    gives the one-line error and leaves no partial file."""
+    import errno
+
+    def full_disk(fd):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(os, "fsync", full_disk)  # the partial file exists when the write fails
+    dest = tmp_path / "m.xml"
+    assert_user_error(tmp_path, ["model", "--out", dest], str(dest), "No space left on device", "nothing was written")
+
+
 def test_model_writes_loadable_xml_with_the_mass(tmp_path):
     import mujoco
 

@@ -101,3 +101,45 @@ def test_repeats_without_noise_are_refused():
         SweepSpec(forces=(0.0,), durations=(0.2,), repeats=3)
     with pytest.raises(PushRecoveryError, match="repeats = 0"):
         SweepSpec(forces=(0.0,), durations=(0.2,), repeats=0)
+
+
+def test_a_row_torn_by_an_interrupted_write_is_run_again(tmp_path):
+    """A process killed (or a disk filled) in the middle of a row leaves it without its
+    line end: the resumed sweep cuts it and runs that cell again."""
+    out = tmp_path / "map"
+    run_sweep(SPEC, out, workers=1, progress=False)
+    full = (out / "sweep.csv").read_text()
+    lines = full.splitlines()
+    (out / "sweep.csv").write_text("\n".join(lines[:3]) + "\n" + lines[3][:25])  # row 3 torn
+    run_sweep(SPEC, out, workers=1, progress=False)
+    assert sorted((out / "sweep.csv").read_text().splitlines()) == sorted(lines)
+
+
+def test_a_disk_that_fills_during_the_sweep_keeps_the_rows_written(tmp_path, monkeypatch):
+    import errno
+
+    import pushrecovery.analysis.sweep as sweep
+
+    out = tmp_path / "map"
+    real = sweep._map
+
+    def map_then_full_disk(spec, cells, workers):
+        it = real(spec, cells, workers)
+        yield next(it)
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(sweep, "_map", map_then_full_disk)
+    with pytest.raises(PushRecoveryError, match="No space left on device; the rows written so far are kept"):
+        run_sweep(SPEC, out, workers=1, progress=False)
+    assert len(_rows(out / "sweep.csv")) == 1
+    monkeypatch.setattr(sweep, "_map", real)
+    run_sweep(SPEC, out, workers=1, progress=False)  # resumes
+    assert len(_rows(out / "sweep.csv")) == 4
+
+
+def test_a_damaged_sweep_description_is_named(tmp_path):
+    out = tmp_path / "map"
+    out.mkdir()
+    (out / "sweep.json").write_text("")  # e.g. a write that failed before this version
+    with pytest.raises(PushRecoveryError, match="sweep.json is not a sweep description"):
+        run_sweep(SPEC, out, workers=1, progress=False)

@@ -73,6 +73,26 @@ def test_rows_and_summary(results, tmp_path):
     assert "row 7: example rejected row" in (tmp_path / "report.md").read_text()
 
 
+def test_a_write_that_fails_leaves_the_folder_as_it_was(results, tmp_path, monkeypatch):
+    """A figure that cannot be written (a full disk) after trials.csv and validation.json
+    were: one-line error naming the folder, and none of the new files in it."""
+    import errno
+
+    import pushrecovery.validation.metrics as metrics
+
+    def full_disk(*args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(metrics, "plot_scatter", full_disk)
+    out = tmp_path / "val"
+    out.mkdir()
+    (out / "trials.csv").write_text("an earlier validation\n")
+    with pytest.raises(PushRecoveryError, match=r"'.*val' cannot be written: No space left on device"):
+        write_validation(out, results, summarize(results, default_params()), [])
+    assert [p.name for p in out.iterdir()] == ["trials.csv"]
+    assert (out / "trials.csv").read_text() == "an earlier validation\n"
+
+
 def test_parallel_equals_serial(results):
     par = run_validation(TRIALS, default_params(), workers=2)
     assert [r["row"] for r in par] == [r["row"] for r in results]

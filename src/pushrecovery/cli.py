@@ -441,13 +441,13 @@ def _holdout_split(trials, text: str, path) -> tuple[list, list]:
 def _cmd_calibrate(args) -> int:
 
     from pushrecovery.calibration.cost import CostWeights, DaskEvaluator, JointStageWeights, LocalEvaluator
-    from pushrecovery.calibration.optimize import calibrate, check_bounds, write_history_plot
+    from pushrecovery.calibration.optimize import calibrate, check_bounds
     from pushrecovery.data.scenario import trial_sim_config
     from pushrecovery.data.series import attach_series
     from pushrecovery.data.trials import calibration_sample, default_data_dir, load_trials, subject_split
     from pushrecovery.errors import check_choice
-    from pushrecovery.io.run_folder import check_writable
-    from pushrecovery.params import ModelParams, write_params
+    from pushrecovery.io.run_folder import check_writable, staged_output
+    from pushrecovery.params import ModelParams
 
     check_choice("optimizer", args.optimizer, ("pso", "cma"))
     check_choice("stage", args.stage, ("model", "joint"))
@@ -483,6 +483,7 @@ def _cmd_calibrate(args) -> int:
     base = params_argument(args.params)
     out = Path(args.out)
     check_writable(out)
+    created = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
     evaluator = DaskEvaluator(args.scheduler) if args.scheduler else LocalEvaluator(args.workers)
     try:
@@ -502,6 +503,10 @@ def _cmd_calibrate(args) -> int:
             weights=weights,
             bounds=bounds,
         )
+    except PushRecoveryError:
+        if created and not any(out.iterdir()):
+            out.rmdir()  # nothing written: leave no empty folder behind
+        raise
     finally:
         evaluator.close()
     header = (
@@ -514,6 +519,22 @@ def _cmd_calibrate(args) -> int:
     with_series = [f"{t.subject}/{t.push_name}" for t in chosen if t.series is not None]
     if with_series:
         header += f"\nvelocity-trajectory and step-onset terms on (measured series): {', '.join(with_series)}"
+    with staged_output(out, keep_folder=True) as tmp:  # the checkpoint stays in out either way
+        _write_calibration(tmp, args, result, header, names, bounds, weights, chosen, cal, val)
+    if not args.quiet:
+        print(
+            f"cost {result.cost:.4g} after {len(result.history)} iterations: "
+            + ", ".join(f"{n} = {v:.4g}" for n, v in zip(result.names, result.vector, strict=True))
+            + f"; wrote {out}/"
+        )
+    return 0
+
+
+def _write_calibration(out, args, result, header, names, bounds, weights, chosen, cal, val) -> None:
+    """params.toml, history.png and calibration.json of a calibration into ``out``."""
+    from pushrecovery.calibration.optimize import write_history_plot
+    from pushrecovery.params import write_params
+
     write_params(result.params, out / "params.toml", header=header)
     write_history_plot(result, out / "history.png")
     (out / "calibration.json").write_text(
@@ -538,13 +559,6 @@ def _cmd_calibrate(args) -> int:
         )
         + "\n"
     )
-    if not args.quiet:
-        print(
-            f"cost {result.cost:.4g} after {len(result.history)} iterations: "
-            + ", ".join(f"{n} = {v:.4g}" for n, v in zip(result.names, result.vector, strict=True))
-            + f"; wrote {out}/"
-        )
-    return 0
 
 
 def _cmd_model(args) -> int:
@@ -554,18 +568,14 @@ def _cmd_model(args) -> int:
     fields = {"height": args.height, "mass": args.mass, "friction": args.friction, "leg_contact": args.leg_contact}
     body = dataclass_from_mapping(BodyConfig, {k: v for k, v in fields.items() if v is not None}, "the options")
     out = Path(args.out)
-    from pushrecovery.io.run_folder import _first_existing_parent
+    from pushrecovery.io.run_folder import _first_existing_parent, write_file_atomic
 
     parent = out.parent if out.parent.exists() else _first_existing_parent(out.parent)
     import os
 
     if out.is_dir() or not parent.is_dir() or not os.access(parent, os.W_OK):
         raise PushRecoveryError(f"cannot write model file {str(out)!r}: its folder is missing or not writable")
-    text = model_xml(body)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.name}.partial")
-    tmp.write_text(text)
-    tmp.replace(out)
+    write_file_atomic(out, model_xml(body).encode(), "model file")
     print(f"wrote {out}")
     return 0
 

@@ -188,7 +188,7 @@ def _read_done(csv_path: Path) -> dict[tuple[float, float, int], dict]:
         for row in csv.DictReader(fh):
             try:
                 done[(float(row["force_N"]), float(row["duration_s"]), int(row["seed"]))] = row
-            except (KeyError, ValueError):
+            except (KeyError, TypeError, ValueError):
                 raise PushRecoveryError(f"{csv_path}: malformed row {row!r}; remove the file to start over") from None
     return done
 
@@ -197,40 +197,70 @@ def run_sweep(spec: SweepSpec, out: Path, workers: int = 1, progress: bool = Tru
     """Run (or resume) the sweep into folder ``out``; return the CSV path."""
     if workers < 1:
         raise PushRecoveryError(f"workers = {workers}: must be at least 1")
-    from pushrecovery.io.run_folder import check_writable
+    from pushrecovery.io.run_folder import check_writable, write_file_atomic
 
     check_writable(out)
+    created = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
     meta_path, csv_path = out / "sweep.json", out / "sweep.csv"
     meta = spec.as_dict()
     if meta_path.exists():
-        old = json.loads(meta_path.read_text())
+        try:
+            old = json.loads(meta_path.read_text())
+        except (OSError, ValueError) as exc:
+            raise PushRecoveryError(
+                f"{meta_path} is not a sweep description ({exc}); use another --out folder to start a new one"
+            ) from None
         if old != json.loads(json.dumps(meta)):
             raise PushRecoveryError(
                 f"{out} holds a different sweep ({meta_path}); use another --out folder to start a new one"
             )
     else:
-        meta_path.write_text(json.dumps(meta, indent=2) + "\n")
+        try:
+            write_file_atomic(meta_path, (json.dumps(meta, indent=2) + "\n").encode(), "sweep description")
+        except PushRecoveryError:
+            if created:
+                out.rmdir()  # nothing written: leave no empty folder behind
+            raise
+    _drop_torn_row(csv_path)
     done = _read_done(csv_path)
     todo = [c for c in spec.cells() if c not in done]
-    new_file = not csv_path.exists()
+    new_file = not csv_path.exists() or csv_path.stat().st_size == 0
     bar = None
     if progress:
         from tqdm import tqdm
 
         bar = tqdm(total=len(spec.cells()), initial=len(spec.cells()) - len(todo), desc="sweep", unit="push")
-    with csv_path.open("a", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=COLUMNS)
-        if new_file:
-            w.writeheader()
-        for row in _map(spec, todo, workers):
-            w.writerow(row)
-            fh.flush()
-            if bar is not None:
-                bar.update(1)
-    if bar is not None:
-        bar.close()
+    try:
+        with csv_path.open("a", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=COLUMNS)
+            if new_file:
+                w.writeheader()
+            for row in _map(spec, todo, workers):
+                w.writerow(row)
+                fh.flush()
+                if bar is not None:
+                    bar.update(1)
+    except OSError as exc:
+        raise PushRecoveryError(
+            f"cannot write {csv_path}: {exc.strerror or exc}; the rows written so far are kept, and the same "
+            "command resumes from them"
+        ) from None
+    finally:
+        if bar is not None:
+            bar.close()
     return csv_path
+
+
+def _drop_torn_row(csv_path: Path) -> None:
+    """Cut a last row that an interrupted write left without its line end (a full disk,
+    a killed process), so that a resumed sweep runs that cell again."""
+    if not csv_path.exists():
+        return
+    with csv_path.open("rb+") as fh:
+        data = fh.read()
+        if data and not data.endswith(b"\n"):
+            fh.truncate(data.rfind(b"\n") + 1)
 
 
 def _map(spec: SweepSpec, cells: list[tuple[float, float, int]], workers: int) -> Iterable[dict]:
@@ -324,8 +354,21 @@ def plot_balance_map(csv_path: Path, png: Path, title: str = "") -> None:
         title="outcome (n steps)",
     )
     ax.set_title(title, fontsize=9)
-    fig.savefig(png, dpi=120)
+    _save_figure(fig, png)
+
+
+def _save_figure(fig, png: Path) -> None:
+    """Save and close ``fig``: the PNG appears whole or not at all."""
+    import io
+
+    import matplotlib.pyplot as plt
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=120)
     plt.close(fig)
+    from pushrecovery.io.run_folder import write_file_atomic
+
+    write_file_atomic(Path(png), buf.getvalue(), "figure")
 
 
 def _plot_probability_map(probs: dict, forces: list, durs: list, png: Path, title: str) -> None:
@@ -349,5 +392,4 @@ def _plot_probability_map(probs: dict, forces: list, durs: list, png: Path, titl
     ax.set_ylabel("push duration [s]")
     n = int(max(p["n"] for p in probs.values()))
     ax.set_title(f"{title}\n% of {n} runs per cell that stepped and recovered / fell", fontsize=9)
-    fig.savefig(png, dpi=120)
-    plt.close(fig)
+    _save_figure(fig, png)

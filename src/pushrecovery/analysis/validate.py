@@ -430,22 +430,27 @@ def _clean(x):
 def write_validation(
     out: Path, results: list[dict], summary: dict, rejected: list[tuple[int, str]], trajectory=None
 ) -> None:
-    """trials.csv, validation.json, figures and report.md into ``out`` (atomically per file).
+    """trials.csv, validation.json, figures and report.md into ``out``: all of them or,
+    when a write fails, none (:func:`pushrecovery.io.run_folder.staged_output`).
 
     ``trajectory``: optional result of
     :func:`pushrecovery.validation.trajectories.compare_trajectory`, drawn as
     ``trajectory.png`` (its summary is ``summary["com_trajectory"]``).
     """
+    from pushrecovery.io.run_folder import staged_output
+
+    with staged_output(out) as tmp:
+        _write_validation(tmp, results, summary, rejected, trajectory)
+
+
+def _write_validation(out: Path, results, summary, rejected, trajectory) -> None:
     from pushrecovery.validation.metrics import plot_confusion, plot_scatter
 
-    out.mkdir(parents=True, exist_ok=True)
     rows = [r["row"] for r in results]
-    tmp = out / ".trials.csv.partial"
-    with tmp.open("w", newline="") as fh:
+    with (out / "trials.csv").open("w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=ROW_COLUMNS)
         w.writeheader()
         w.writerows(rows)
-    tmp.replace(out / "trials.csv")
     (out / "validation.json").write_text(json.dumps(_clean(summary), indent=2) + "\n")
     m = np.array([r["measured_step"] for r in rows], bool)
     s = np.array([r["simulated_step"] for r in rows], bool)

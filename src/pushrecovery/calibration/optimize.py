@@ -152,18 +152,11 @@ def _pyswarms_logging():
 
 
 def _atomic_write(path: Path, data: bytes) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".partial", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    """Replace the checkpoint ``path`` in one step: a failed write leaves the previous
+    checkpoint whole (a resume starts from it)."""
+    from pushrecovery.io.run_folder import write_file_atomic
+
+    write_file_atomic(path, data, "checkpoint")
 
 
 def _fingerprint(**parts) -> str:

@@ -3,12 +3,14 @@
 Files: ``summary.json``, ``trajectory.csv`` (see :mod:`pushrecovery.io.trajectory`),
 ``model.xml`` (the generated MJCF, gains included), ``plot.png`` (CoM position, velocity
 and push force over time) and ``video.mp4``. They are written into a hidden temporary
-folder beside the target and moved into place only when all succeeded, so a failure
-leaves no half-written output.
+folder inside the target and moved into place only when all succeeded, so a failure
+leaves no half-written output (:func:`staged_output`, which validation and calibration
+use for their outputs too).
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import shutil
@@ -38,12 +40,17 @@ def _first_existing_parent(p: Path) -> Path:
     return p
 
 
-def write_run(result, out: Path, output, progress: bool = False) -> Path:
-    """Write the run folder for ``result`` (an :class:`pushrecovery.api.Result`)."""
-    from pushrecovery.body.model import model_xml
-    from pushrecovery.control.pd import actuator_gains
-    from pushrecovery.io.trajectory import write_trajectory
+@contextlib.contextmanager
+def staged_output(out: Path, keep_folder: bool = False):
+    """Write a set of output files into ``out`` all at once, or not at all.
 
+    Yields a hidden temporary folder inside ``out``; the files written there are moved
+    into ``out`` only when the block ends without an error. Any :class:`OSError` (a full
+    disk, a folder that ``os.access`` said was writable and is not) becomes a one-line
+    :class:`~pushrecovery.errors.PushRecoveryError` that names ``out``; the temporary
+    folder is removed, and so is ``out`` itself if this call created it, unless
+    ``keep_folder`` (a calibration keeps its checkpoint there).
+    """
     check_writable(out)
     created = not out.exists()
     ok = False
@@ -53,6 +60,49 @@ def write_run(result, out: Path, output, progress: bool = False) -> Path:
     except OSError as exc:
         raise PushRecoveryError(f"output folder {str(out)!r} cannot be written: {exc.strerror or exc}") from None
     try:
+        yield tmp
+        for name in sorted(os.listdir(tmp)):
+            os.replace(tmp / name, out / name)
+        ok = True
+    except OSError as exc:
+        raise PushRecoveryError(f"output folder {str(out)!r} cannot be written: {exc.strerror or exc}") from None
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+        if created and not ok and not keep_folder:
+            shutil.rmtree(out, ignore_errors=True)
+
+
+def write_file_atomic(path: Path, data: bytes, what: str = "file") -> None:
+    """Replace ``path`` by ``data`` in one step (a hidden temporary file beside it, synced,
+    then renamed): a failed write (a full disk, a folder that ``os.access`` said was
+    writable and is not) leaves the old file whole and is a one-line
+    :class:`~pushrecovery.errors.PushRecoveryError` naming ``what`` and ``path``."""
+    tmp = None
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".partial", dir=path.parent)
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException as exc:
+        if tmp is not None:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+        if isinstance(exc, OSError):
+            kept = "the previous one is unchanged" if path.exists() else "nothing was written"
+            raise PushRecoveryError(f"cannot write {what} {str(path)!r}: {exc.strerror or exc}; {kept}") from None
+        raise
+
+
+def write_run(result, out: Path, output, progress: bool = False) -> Path:
+    """Write the run folder for ``result`` (an :class:`pushrecovery.api.Result`)."""
+    from pushrecovery.body.model import model_xml
+    from pushrecovery.control.pd import actuator_gains
+    from pushrecovery.io.trajectory import write_trajectory
+
+    with staged_output(out) as tmp:
         (tmp / "summary.json").write_text(json.dumps(_jsonable(result.summary), indent=2) + "\n")
         write_trajectory(result.recording, tmp / "trajectory.csv")
         kp, kd = actuator_gains(result.character.model)
@@ -76,15 +126,6 @@ def write_run(result, out: Path, output, progress: bool = False) -> Path:
                 progress=progress,
                 decorate=decorate,
             )
-        for name in os.listdir(tmp):
-            os.replace(tmp / name, out / name)
-        ok = True
-    except OSError as exc:
-        raise PushRecoveryError(f"output folder {str(out)!r} cannot be written: {exc.strerror or exc}") from None
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
-        if created and not ok:
-            shutil.rmtree(out, ignore_errors=True)
     return out
 
 
