@@ -391,3 +391,18 @@ def test_trial_scenario_simulates():
     # the simulated push is the trial's times the push gain a_PUSH
     assert res.summary["push_impulse_applied_Ns"] == pytest.approx(scen.params.a_PUSH * trial.impulse, rel=0.01)
     assert res.push.peak == pytest.approx(scen.params.a_PUSH * trial.peak_force, rel=1e-12)
+
+
+def test_validate_of_a_table_without_one_simulable_row_is_an_error(tmp_path):
+    """Every row rejected: one line naming the table, the count and the first reason;
+    exit status 2 and no output folder (not a report of 0 trials)."""
+    from conftest import run_cli
+
+    rows = [dict(r, mass="nan") for r in SYNTH]
+    path = write_table(tmp_path / "trials.csv", rows)
+    out = tmp_path / "val"
+    rc, stdout, err = run_cli(["validate", "--trials", path, "--out", out, "--quiet"])
+    assert rc == 2 and stdout == ""
+    assert err.count("\n") == 1, err
+    assert "can be simulated: 3 rejected, the first (row 1) because column 'mass': 'nan'" in err
+    assert not out.exists()

@@ -366,6 +366,15 @@ def _cmd_sweep(args) -> int:
     return 0
 
 
+def _require_trials(trials, rejected, path) -> None:
+    """A table none of whose rows can be simulated is an error, not a run of 0 trials."""
+    if not trials:
+        row, why = rejected[0]  # load_trials refuses a table without data rows
+        raise PushRecoveryError(
+            f"no row of {path} can be simulated: {len(rejected)} rejected, the first (row {row}) because {why}"
+        )
+
+
 def _cmd_validate(args) -> int:
     from pushrecovery.analysis.validate import run_validation, summarize, write_validation
     from pushrecovery.data.series import COM_FILE, FORCE_FILE, attach_series
@@ -375,6 +384,7 @@ def _cmd_validate(args) -> int:
 
     path = Path(args.trials) if args.trials else default_data_dir()
     trials, rejected = load_trials(path, strict=False)
+    _require_trials(trials, rejected, path)
     trials = attach_series(trials, path)
     every = trials  # the trajectory figure's trial is found in the whole table
     for row, why in rejected:
@@ -468,6 +478,7 @@ def _cmd_calibrate(args) -> int:
             raise PushRecoveryError(f"{what} {v}: must be at least 1")
     path = Path(args.trials) if args.trials else default_data_dir()
     trials, rejected = load_trials(path, strict=False)
+    _require_trials(trials, rejected, path)
     for row, why in rejected:
         print(f"pushrecovery: row {row} of {path} not used: {why}", file=sys.stderr)
     trials = attach_series(trials, path)
