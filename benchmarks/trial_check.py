@@ -9,7 +9,8 @@ split, seed 0), or with ``--held-out`` of the 4 held-out subjects, with the ship
 parameters (or ``--params FILE``) overridden by ``NAME=VALUE`` pairs, and prints the
 validation metrics of that sample: step trigger, displacement of the people who stepped
 (MAE, r), peak-speed MAE, falls, runs not at rest, mean steps, and the calibration's mean
-trial cost. The sample alternates people who stepped and did not, so its accuracy is not
+trial cost; where both stepped, the displacements (people's fitted on the simulation's:
+the slope) and how long each keeps its speed (displacement / whole-trial peak speed). The sample alternates people who stepped and did not, so its accuracy is not
 the accuracy over all trials. Use it on calibration subjects to compare controller
 changes, and keep the held-out subjects for the final check.
 """
@@ -74,10 +75,23 @@ def main(argv: list[str] | None = None) -> int:
         f" | mean steps {np.mean([r['n_steps'] for r in rows]):.2f} | mean trial cost {cost:.3f}"
     )
     if both:
+        m = np.array([r["measured_displacement_m"] for r in both])
+        sim = np.array([r["simulated_displacement_m"] for r in both])
+        slope = np.polyfit(sim, m, 1)[0] if len(both) > 1 and np.ptp(sim) > 0 else float("nan")
         print(
-            f"  both stepped ({len(both)}): people {np.mean([r['measured_displacement_m'] for r in both]):.3f} m,"
-            f" simulation {np.mean([r['simulated_displacement_m'] for r in both]):.3f} m"
+            f"  both stepped ({len(both)}): people {m.mean():.3f} m, simulation {sim.mean():.3f} ± {sim.std():.3f} m,"
+            f" people on simulation slope {slope:.2f}, mean steps {np.mean([r['n_steps'] for r in both]):.2f}"
         )
+        peak = [r for r in both if r["measured_peak_speed_m_s"] != ""]
+        if peak:
+            # how long the body keeps its speed: displacement over whole-trial peak speed [s]
+            ratio_m = np.median([r["measured_displacement_m"] / r["measured_peak_speed_m_s"] for r in peak])
+            ratio_s = np.median([r["simulated_displacement_m"] / r["simulated_peak_speed_m_s"] for r in peak])
+            print(
+                f"  displacement / peak speed (median of {len(peak)}): people {ratio_m:.2f} s, simulation"
+                f" {ratio_s:.2f} s; peak speed people {np.mean([r['measured_peak_speed_m_s'] for r in peak]):.2f},"
+                f" simulation {np.mean([r['simulated_peak_speed_m_s'] for r in peak]):.2f} m/s"
+            )
     return 0
 
 
