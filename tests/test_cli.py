@@ -476,3 +476,23 @@ def test_simulate_with_noise_records_its_seed(tmp_path):
         "torque_noise": 0.05,
         "noise_time": 0.1,
     }
+
+
+def test_an_unknown_mujoco_gl_is_a_one_line_error(tmp_path):
+    """MuJoCo refuses an unknown MUJOCO_GL at import, with a traceback; the command line
+    does not import MuJoCo before it has checked the variable."""
+    import subprocess
+
+    env = dict(os.environ, MUJOCO_GL="bogus")
+    dest = tmp_path / "m.xml"
+    proc = subprocess.run(
+        [sys.executable, "-m", "pushrecovery", "model", "--out", str(dest)],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stdout == "" and proc.stderr.count("\n") == 1, proc.stderr
+    assert proc.stderr.startswith("pushrecovery: error: environment variable MUJOCO_GL = 'bogus'")
+    assert "egl" in proc.stderr and not dest.exists()

@@ -33,13 +33,43 @@ _pick_gl_backend()
 
 __version__ = "0.1.0"
 
-from pushrecovery.api import Result, Scenario, load_scenario, simulate  # noqa: E402
-from pushrecovery.body.model import BodyConfig, PhysicsConfig  # noqa: E402
-from pushrecovery.errors import PushRecoveryError  # noqa: E402
-from pushrecovery.io.config_file import OutputConfig  # noqa: E402
-from pushrecovery.push.push import PushConfig  # noqa: E402
-from pushrecovery.sim.config import SimConfig  # noqa: E402
-from pushrecovery.sim.variability import Variability  # noqa: E402
+# The public names are imported on first use (PEP 562), so that importing the package, or
+# its command line, does not import MuJoCo yet: the CLI can then turn a bad MUJOCO_GL
+# (which MuJoCo refuses at import) into a one-line error.
+_LAZY = {
+    "Result": "pushrecovery.api",
+    "Scenario": "pushrecovery.api",
+    "load_scenario": "pushrecovery.api",
+    "simulate": "pushrecovery.api",
+    "BodyConfig": "pushrecovery.body.model",
+    "PhysicsConfig": "pushrecovery.body.model",
+    "PushRecoveryError": "pushrecovery.errors",
+    "OutputConfig": "pushrecovery.io.config_file",
+    "PushConfig": "pushrecovery.push.push",
+    "SimConfig": "pushrecovery.sim.config",
+    "Variability": "pushrecovery.sim.variability",
+}
+_SUBPACKAGES = (
+    "analysis", "api", "balance", "body", "calibration", "cli", "control", "data", "errors", "ik", "io",
+    "params", "push", "sim", "stepping", "validation", "viz",
+)  # fmt: skip
+
+
+def __getattr__(name: str):
+    import importlib
+
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    if name in _SUBPACKAGES:
+        return importlib.import_module(f"pushrecovery.{name}")
+    raise AttributeError(f"module 'pushrecovery' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY) | set(_SUBPACKAGES))
+
 
 __all__ = [
     "BodyConfig",

@@ -591,10 +591,29 @@ def _cmd_model(args) -> int:
     return 0
 
 
+def _check_gl_backend() -> None:
+    """MuJoCo refuses an unknown MUJOCO_GL when it is imported (with a traceback): say so
+    in one line first. The accepted values are MuJoCo's own (its ``gl_context``)."""
+    import platform
+
+    raw = os.environ.get("MUJOCO_GL")
+    value = (raw or "").lower().strip()
+    valid = ["egl", "osmesa", "glx"] if platform.system() == "Linux" else []
+    valid += {"Windows": ["wgl"], "Darwin": ["cgl"]}.get(platform.system(), [])
+    valid += ["glfw", "", "disable", "disabled", "off", "false", "0", "enable", "enabled", "on", "true", "1"]
+    if value not in valid:
+        shown = ", ".join(v for v in valid[: valid.index("")])
+        raise PushRecoveryError(
+            f"environment variable MUJOCO_GL = {raw!r} is not a MuJoCo rendering backend: use {shown}, "
+            "'disable', or leave it unset"
+        )
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        _check_gl_backend()
         if args.command == "simulate":
             return _cmd_simulate(args)
         if args.command == "model":
