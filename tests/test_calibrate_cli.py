@@ -150,3 +150,34 @@ def test_calibrate_cli_refuses_bad_bounds(tmp_path, bounds, message):
     assert rc == 2 and message in err, err
     assert len(err.strip().splitlines()) == 1
     assert not out.exists()
+
+
+def _synthetic_table(tmp_path: Path) -> Path:
+    from test_trials import SYNTH, write_table
+
+    return write_table(tmp_path / "trials.csv", SYNTH)
+
+
+@pytest.mark.parametrize(
+    "angles, fragment",
+    [("x", "give comma-separated directions from 0, 45, 90, 135, 180"), ("0,33", "33 is not a trial direction")],
+)
+def test_bad_angles_are_one_line_errors(tmp_path, angles, fragment):
+    out = tmp_path / "cal"
+    rc, stdout, err = run_cli(["calibrate", "--trials", _synthetic_table(tmp_path), "--angles", angles, "--out", out])
+    assert rc == 2 and stdout == "" and err.count("\n") == 1, err
+    assert fragment in err and not out.exists()
+
+
+def test_an_unreachable_scheduler_is_a_one_line_error_and_writes_nothing(tmp_path):
+    import dask
+    import distributed  # noqa: F401  (its config defaults must exist before they are overridden and restored)
+
+    out = tmp_path / "cal"
+    argv = ["calibrate", "--trials", _synthetic_table(tmp_path), "--scheduler", "tcp://127.0.0.1:1"]
+    argv += ["--particles", "2", "--iters", "1", "--max-trials", "1", "--out", out]
+    with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
+        rc, stdout, err = run_cli(argv)
+    assert rc == 2 and stdout == "" and err.count("\n") == 1, err
+    assert "cannot reach the dask scheduler at 'tcp://127.0.0.1:1'" in err
+    assert not out.exists()

@@ -434,6 +434,21 @@ def _cmd_validate(args) -> int:
     return 0
 
 
+def _angles_argument(text: str) -> set[float]:
+    """``--angles 0,90``: push directions of the trial table [deg]."""
+    from pushrecovery.data.trials import ANGLES
+
+    allowed = ", ".join(f"{a:g}" for a in ANGLES)
+    try:
+        angles = {float(a) for a in text.split(",")}
+    except ValueError:
+        raise PushRecoveryError(f"--angles {text!r}: give comma-separated directions from {allowed} [deg]") from None
+    wrong = sorted(a for a in angles if a not in ANGLES)
+    if wrong:
+        raise PushRecoveryError(f"--angles {text!r}: {wrong[0]:g} is not a trial direction; allowed are {allowed}")
+    return angles
+
+
 def _holdout_split(trials, text: str, path) -> tuple[list, list]:
     """(calibration, held-out) trials of ``--holdout A,B``: named subjects held out."""
     wanted = {x.strip() for x in text.split(",") if x.strip()}
@@ -472,7 +487,7 @@ def _cmd_calibrate(args) -> int:
         weights = _parse_weights(args.weights, weights)
     for n in names:
         check_choice("parameter", n, ModelParams.names())
-    angles = {float(a) for a in args.angles.split(",")}
+    angles = _angles_argument(args.angles)
     for v, what in ((args.particles, "--particles"), (args.iters, "--iters"), (args.max_trials, "--max-trials")):
         if v < 1:
             raise PushRecoveryError(f"{what} {v}: must be at least 1")
@@ -494,10 +509,10 @@ def _cmd_calibrate(args) -> int:
     base = params_argument(args.params)
     out = Path(args.out)
     check_writable(out)
-    created = not out.exists()
-    out.mkdir(parents=True, exist_ok=True)
     evaluator = DaskEvaluator(args.scheduler) if args.scheduler else LocalEvaluator(args.workers)
+    created = not out.exists()
     try:
+        out.mkdir(parents=True, exist_ok=True)
         result = calibrate(
             chosen,
             names,
@@ -514,8 +529,8 @@ def _cmd_calibrate(args) -> int:
             weights=weights,
             bounds=bounds,
         )
-    except PushRecoveryError:
-        if created and not any(out.iterdir()):
+    except BaseException:  # an error, or Ctrl-C before the first checkpoint
+        if created and out.is_dir() and not any(out.iterdir()):
             out.rmdir()  # nothing written: leave no empty folder behind
         raise
     finally:

@@ -333,7 +333,13 @@ class DaskEvaluator:
         if isinstance(client, Client):
             self.client, self._owned = client, False
         elif isinstance(client, str):
-            self.client, self._owned = Client(client), True
+            try:
+                self.client, self._owned = Client(client), True
+            except (OSError, TimeoutError) as exc:
+                raise PushRecoveryError(
+                    f"cannot reach the dask scheduler at {client!r}: {exc}; start one (dask scheduler) or leave "
+                    "out --scheduler to use local processes"
+                ) from None
         else:
             raise PushRecoveryError(f"DaskEvaluator needs a distributed.Client or a scheduler address, got {client!r}")
 
