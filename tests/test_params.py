@@ -51,6 +51,22 @@ def test_toml_partial_and_unknown_key(tmp_path):
         load_params(f)
 
 
+def test_a_table_beside_params_must_be_a_scenario_table(tmp_path):
+    """A scenario file's other tables are passed over; any other table is a mistake."""
+    from pushrecovery.api import _SECTIONS
+    from pushrecovery.params import SCENARIO_TABLES
+
+    assert set(SCENARIO_TABLES) == (set(_SECTIONS) | {"controller"}) - {"params"}
+    f = tmp_path / "p.toml"
+    f.write_text('controller = "recovery"\n[params]\nT = 0.6\n[body]\nheight = 1.8\n')
+    assert load_params(f).T == 0.6
+    f.write_text("[params]\nT = 0.6\n[extra]\nx = 1\n")
+    with pytest.raises(
+        PushRecoveryError, match="unknown key 'extra' in the parameter file .*holds a \\[params\\] table"
+    ):
+        load_params(f)
+
+
 def test_shipped_defaults_are_the_calibrated_file():
     from pushrecovery.params import CALIBRATED_FILE, params_argument, uncalibrated_params
 

@@ -406,3 +406,14 @@ def test_validate_of_a_table_without_one_simulable_row_is_an_error(tmp_path):
     assert err.count("\n") == 1, err
     assert "can be simulated: 3 rejected, the first (row 1) because column 'mass': 'nan'" in err
     assert not out.exists()
+
+
+@pytest.mark.parametrize("subjects", [",", ""])
+def test_validate_with_no_subject_named_is_an_error(tmp_path, subjects):
+    from conftest import run_cli
+
+    path = write_table(tmp_path / "trials.csv", SYNTH)
+    out = tmp_path / "val"
+    rc, stdout, err = run_cli(["validate", "--trials", path, "--subjects", subjects, "--out", out, "--quiet"])
+    assert rc == 2 and stdout == "" and err.count("\n") == 1, err
+    assert f"--subjects {subjects!r}: name at least one subject" in err and not out.exists()

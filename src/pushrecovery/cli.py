@@ -389,8 +389,10 @@ def _cmd_validate(args) -> int:
     every = trials  # the trajectory figure's trial is found in the whole table
     for row, why in rejected:
         print(f"pushrecovery: row {row} of {path} not simulated: {why}", file=sys.stderr)
-    if args.subjects:
+    if args.subjects is not None:
         wanted = {x.strip() for x in args.subjects.split(",") if x.strip()}
+        if not wanted:
+            raise PushRecoveryError(f"--subjects {args.subjects!r}: name at least one subject")
         unknown = wanted - {t.subject for t in trials}
         if unknown:
             raise PushRecoveryError(f"unknown subject(s) {', '.join(sorted(unknown))} in {path}")

@@ -204,16 +204,31 @@ def params_argument(value: str | None) -> ModelParams:
     return load_params(value)
 
 
+#: the other tables (and the ``controller`` key) of a scenario file, which :func:`load_params` passes over
+SCENARIO_TABLES = ("body", "push", "sim", "physics", "output", "variability", "controller")
+
+
 def load_params(path, base: ModelParams | None = None) -> ModelParams:
     """A parameter set from a TOML file: its ``[params]`` table, or its top-level keys.
 
     Keys not given keep the values of ``base`` (default: :func:`default_params`); an
-    unknown key is an error naming it and the known ones.
+    unknown key, or a table beside ``[params]`` that is not one of a scenario file's
+    (:data:`SCENARIO_TABLES`), is an error naming it and what is allowed.
     """
     from pushrecovery.io.config_file import dataclass_from_mapping, read_toml
 
     data = read_toml(path)
-    table = data.get("params", data) if isinstance(data.get("params"), dict) else data
+    if isinstance(data.get("params"), dict):
+        # a parameter file, or a scenario file whose [params] table is taken
+        other = sorted(k for k in data if k != "params" and k not in SCENARIO_TABLES)
+        if other:
+            raise PushRecoveryError(
+                f"unknown key {other[0]!r} in the parameter file {path}: it holds a [params] table "
+                f"(a scenario file may also hold {', '.join(SCENARIO_TABLES)})"
+            )
+        table = data["params"]
+    else:
+        table = data
     base = base or default_params()
     merged = {**dataclasses.asdict(base), **table}
     return dataclass_from_mapping(ModelParams, merged, f"the parameter file {path}")
