@@ -496,3 +496,17 @@ def test_an_unknown_mujoco_gl_is_a_one_line_error(tmp_path):
     assert proc.stdout == "" and proc.stderr.count("\n") == 1, proc.stderr
     assert proc.stderr.startswith("pushrecovery: error: environment variable MUJOCO_GL = 'bogus'")
     assert "egl" in proc.stderr and not dest.exists()
+
+
+def test_a_rerun_into_the_same_folder_leaves_no_file_of_the_old_run(tmp_path):
+    """Without a video the second run must not leave the first run's video beside its
+    results; files that are not a run's outputs stay."""
+    out = tmp_path / "run"
+    rc, _, err = run_cli(sim_args(out, *FAST, "--no-plots"))
+    assert rc == 0, err
+    assert (out / "video.mp4").is_file()
+    (out / "notes.txt").write_text("mine\n")
+    rc, _, err = run_cli(sim_args(out, *FAST, "--no-video", "--no-plots", "--force", "30"))
+    assert rc == 0, err
+    assert sorted(p.name for p in out.iterdir()) == ["model.xml", "notes.txt", "summary.json", "trajectory.csv"]
+    assert json.loads((out / "summary.json").read_text())["inputs"]["push"]["force"] == 30.0

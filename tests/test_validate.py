@@ -93,6 +93,19 @@ def test_a_write_that_fails_leaves_the_folder_as_it_was(results, tmp_path, monke
     assert (out / "trials.csv").read_text() == "an earlier validation\n"
 
 
+def test_an_earlier_validations_figures_do_not_stay(results, tmp_path):
+    """A trajectory figure or torque surface of an earlier validation in the folder,
+    which this one does not draw, is removed; other files stay."""
+    out = tmp_path / "val"
+    out.mkdir()
+    for name in ("trajectory.png", "torque_old_exertion.png", "mine.txt"):
+        (out / name).write_text("earlier\n")
+    write_validation(out, results, summarize(results, default_params()), [])
+    names = {p.name for p in out.iterdir()}
+    assert "mine.txt" in names and "trials.csv" in names
+    assert "trajectory.png" not in names and "torque_old_exertion.png" not in names
+
+
 def test_parallel_equals_serial(results):
     par = run_validation(TRIALS, default_params(), workers=2)
     assert [r["row"] for r in par] == [r["row"] for r in results]

@@ -427,6 +427,14 @@ def _clean(x):
     return x
 
 
+#: what a validation writes (glob patterns): an earlier validation's files in the same
+#: folder that this one does not write (a trajectory figure, a torque surface) are removed
+VALIDATION_FILES = (
+    "trials.csv", "validation.json", "report.md", "confusion.png", "displacement.png", "trajectory.png",
+    "torque_*.png",
+)  # fmt: skip
+
+
 def write_validation(
     out: Path, results: list[dict], summary: dict, rejected: list[tuple[int, str]], trajectory=None
 ) -> None:
@@ -439,7 +447,7 @@ def write_validation(
     """
     from pushrecovery.io.run_folder import staged_output
 
-    with staged_output(out) as tmp:
+    with staged_output(out, owned=VALIDATION_FILES) as tmp:
         _write_validation(tmp, results, summary, rejected, trajectory)
 
 

@@ -41,12 +41,15 @@ def _first_existing_parent(p: Path) -> Path:
 
 
 @contextlib.contextmanager
-def staged_output(out: Path, keep_folder: bool = False):
+def staged_output(out: Path, keep_folder: bool = False, owned: tuple[str, ...] = ()):
     """Write a set of output files into ``out`` all at once, or not at all.
 
     Yields a hidden temporary folder inside ``out``; the files written there are moved
-    into ``out`` only when the block ends without an error. Any :class:`OSError` (a full
-    disk, a folder that ``os.access`` said was writable and is not) becomes a one-line
+    into ``out`` only when the block ends without an error. Files in ``out`` that match
+    one of the glob patterns ``owned`` (the outputs of an earlier run of the same kind)
+    and that this run did not write are removed then, so that an old figure or video
+    never sits beside the new results. Any :class:`OSError` (a full disk, a folder that
+    ``os.access`` said was writable and is not) becomes a one-line
     :class:`~pushrecovery.errors.PushRecoveryError` that names ``out``; the temporary
     folder is removed, and so is ``out`` itself if this call created it, unless
     ``keep_folder`` (a calibration keeps its checkpoint there).
@@ -61,8 +64,13 @@ def staged_output(out: Path, keep_folder: bool = False):
         raise PushRecoveryError(f"output folder {str(out)!r} cannot be written: {exc.strerror or exc}") from None
     try:
         yield tmp
-        for name in sorted(os.listdir(tmp)):
+        written = set(os.listdir(tmp))
+        for name in sorted(written):
             os.replace(tmp / name, out / name)
+        for pattern in owned:
+            for old in out.glob(pattern):
+                if old.name not in written and old.is_file():
+                    old.unlink()
         ok = True
     except OSError as exc:
         raise PushRecoveryError(f"output folder {str(out)!r} cannot be written: {exc.strerror or exc}") from None
@@ -102,7 +110,7 @@ def write_run(result, out: Path, output, progress: bool = False) -> Path:
     from pushrecovery.control.pd import actuator_gains
     from pushrecovery.io.trajectory import write_trajectory
 
-    with staged_output(out) as tmp:
+    with staged_output(out, owned=RUN_FILES) as tmp:
         (tmp / "summary.json").write_text(json.dumps(_jsonable(result.summary), indent=2) + "\n")
         write_trajectory(result.recording, tmp / "trajectory.csv")
         kp, kd = actuator_gains(result.character.model)
