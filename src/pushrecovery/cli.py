@@ -599,8 +599,6 @@ def _cmd_model(args) -> int:
     from pushrecovery.io.run_folder import _first_existing_parent, write_file_atomic
 
     parent = out.parent if out.parent.exists() else _first_existing_parent(out.parent)
-    import os
-
     if out.is_dir() or not parent.is_dir() or not os.access(parent, os.W_OK):
         raise PushRecoveryError(f"cannot write model file {str(out)!r}: its folder is missing or not writable")
     write_file_atomic(out, model_xml(body).encode(), "model file")
