@@ -346,3 +346,24 @@ def test_softer_ankles_before_the_first_step_let_the_body_sway_more(character):
     assert ref.summary["n_steps"] == 0
     assert soft.summary["peak_com_speed_before_step_m_s"] > 1.2 * ref.summary["peak_com_speed_before_step_m_s"]
     assert soft.summary["outcome"] in ("stood", "stepped")  # no fall
+
+
+def test_a_step_delay_lifts_the_foot_that_long_after_the_decision(character):
+    """``step_delay`` puts a reaction time between the step decision (TtBoS below T) and
+    the lift-off of a step from standing: after the high median push from behind, the
+    first swing starts the delay later (to one control tick) than without it, the body
+    still recovers, and until the decision the runs are the same."""
+    base = default_params()
+    ref = _run(90.0, HIGH, character, params=base)
+    late = _run(90.0, HIGH, character, params=dataclasses.replace(base, step_delay=0.15))
+    t = ref.recording.time
+    k_ref = int(np.argmax(ref.recording.state != STANDING))
+    k_late = int(np.argmax(late.recording.state != STANDING))
+    assert k_ref > 0 and k_late > 0
+    assert t[k_late] - t[k_ref] == pytest.approx(0.15, abs=0.006)
+    # the decision is taken at the same tick, on the same state
+    assert np.array_equal(ref.recording.com[: k_ref + 1], late.recording.com[: k_ref + 1])
+    assert late.recording.extras["ttbos_s"][k_ref] < base.T
+    assert late.summary["outcome"] == "stepped" and late.summary["n_steps"] >= 1
+    # the body moves faster by its lift-off than the paper's controller lets it
+    assert late.summary["peak_com_speed_before_step_m_s"] > ref.summary["peak_com_speed_before_step_m_s"]

@@ -61,6 +61,7 @@ class ModelParams:
     capture_margin_side: float = 0.2
     closing_distance: float = 0.6
     ankle_damping_before_step: float = 1.0
+    step_delay: float = 0.0
     kp_waist: float = 700.0
     kd_waist: float = 80.0
     kp_hip: float = 700.0
@@ -167,6 +168,9 @@ BOUNDS: dict[str, Bound] = {
     "closing_distance": Bound(0.05, 1.0, "-", "feet farther apart than this fraction of H get a closing step"),
     "ankle_damping_before_step": Bound(
         0.05, 2.0, "-", "stance ankle damping before the first step, a fraction of kd_ankle (ours; 1: the paper's)"
+    ),
+    "step_delay": Bound(
+        0.0, 0.5, "s", "from the step decision (TtBoS < T) to lift-off of a step from standing (ours; 0: the paper's)"
     ),
     **_gain_bounds(),
 }

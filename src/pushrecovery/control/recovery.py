@@ -45,7 +45,7 @@ from pushrecovery.control.wholebody import FootRootedChain, com_jacobian
 from pushrecovery.ik.leg import LegGeometry, leg_ik
 from pushrecovery.params import ModelParams
 from pushrecovery.stepping.foot_target import StepPlan, heading_frame, plan_step, step_time
-from pushrecovery.stepping.state_machine import LocomotionStateMachine, other
+from pushrecovery.stepping.state_machine import LocomotionStateMachine, Transition, other
 from pushrecovery.stepping.swing import SwingTrajectory, pass_point
 
 SIDES = ("r", "l")
@@ -207,6 +207,7 @@ class RecoveryController(Controller):
         self.closed = False  # one closing step per recovery
         self._shift: str | None = None  # trailing foot of a weight shift before a closing step
         self._shift_t0 = 0.0
+        self._decided: float | None = None  # when a step from standing was decided (step_delay)
         self.n_steps = 0
         self.step_kinds: list[str] = []
         self.com_start = None
@@ -360,6 +361,7 @@ class RecoveryController(Controller):
                 # the CoM is outside the support: a slow body must step too, taking T_f
                 plan = dataclasses.replace(plan, duration=self.p.T_f)
         self.plan = plan
+        self._decided = None
         self._ds_pel = None
         self._hold = None
         self.last_swing = side
@@ -447,12 +449,29 @@ class RecoveryController(Controller):
         if t < self.settle or not self.sensors.has_ground:
             bm = dataclasses.replace(bm, ttbos=math.inf)  # no stepping while settling, or in space
         prev = self.sm.state
+        lift = False  # a step decided step_delay ago lifts off now
+        if prev == STANDING and p.step_delay > 0.0 and not fallen:
+            # Going beyond the paper (which lifts the foot at the decision): a step from
+            # standing lifts off step_delay after it is decided (TtBoS < T), and the
+            # decision stands even if the body slows meanwhile; leg, target and StepTime
+            # are chosen at lift-off from the state then (the micro-step filter too).
+            if self._decided is None and self.sm.wants_step(bm.ttbos, bm.mos):
+                self._decided = t
+            lift = self._decided is not None and t - self._decided >= p.step_delay - 1e-9
         if prev == STANDING:
             # the leg is chosen only when a step will start (restep gate: the state machine)
-            side, cross = self._choose(vel, fz, sole, com) if self.sm.wants_step(bm.ttbos, bm.mos) else ("r", False)
+            starts = lift or (self._decided is None and self.sm.wants_step(bm.ttbos, bm.mos))
+            side, cross = self._choose(vel, fz, sole, com) if starts else ("r", False)
         else:
             side, cross = (other(self.sm.swing), None) if self.sm.swing else ("r", False)
-        tr = self.sm.update(bm.ttbos, step_done, fallen, side, bm.mos)
+        if lift:
+            self._decided = None
+            self.sm.begin(side)
+            tr = Transition(start=True, side=side)
+        elif self._decided is not None:
+            tr = self.sm.update(math.inf, step_done, fallen, side, bm.mos)  # deciding: no step yet
+        else:
+            tr = self.sm.update(bm.ttbos, step_done, fallen, side, bm.mos)
         if tr.start:
             if cross is None:  # a re-step with the other leg: never a crossover
                 cross = False
