@@ -139,6 +139,7 @@ def test_calibrate_cli_keeps_the_push_physical_unless_told(tmp_path):
         ("a_VEL=x:3", "LO and HI must be numbers"),
         ("a_VEL=50:10", "must be increasing"),
         ("a_VEL=-5:10", "within [0, 400]"),
+        ("a_VEL=5:10,a_VEL=20:30", "a_VEL is bounded twice"),
     ],
 )
 def test_calibrate_cli_refuses_bad_bounds(tmp_path, bounds, message):

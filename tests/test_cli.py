@@ -8,6 +8,7 @@ is no traceback and that nothing was written.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -296,6 +297,47 @@ def test_model_write_that_fails_past_the_folder_check(tmp_path, monkeypatch):
     assert_user_error(tmp_path, ["model", "--out", dest], str(dest), "No space left on device", "nothing was written")
 
 
+def test_model_onto_a_pipe_is_refused_and_the_pipe_stays(tmp_path):
+    """A destination that is not a regular file (a named pipe here; /dev/null or
+    /dev/full alike) is never replaced by the written file."""
+    import stat
+
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    assert_user_error(tmp_path, ["model", "--out", fifo], str(fifo), "not a regular file")
+    assert stat.S_ISFIFO(fifo.stat().st_mode)
+
+
+def test_model_through_a_symlink_writes_its_target_and_keeps_the_link(tmp_path):
+    target = tmp_path / "real.xml"
+    target.write_text("old\n")
+    link = tmp_path / "link.xml"
+    link.symlink_to(target)
+    rc, _, err = run_cli(["model", "--out", link])
+    assert rc == 0, err
+    assert link.is_symlink()
+    assert target.read_text().startswith("<mujoco")
+
+
+def test_written_files_keep_the_usual_permissions(tmp_path):
+    """A replaced file keeps its mode; a new one gets 0666 less the umask (not the 0600
+    of a temporary file)."""
+    import stat
+
+    umask = os.umask(0o022)
+    try:
+        new = tmp_path / "new.xml"
+        assert run_cli(["model", "--out", new])[0] == 0
+        assert stat.S_IMODE(new.stat().st_mode) == 0o644
+        old = tmp_path / "old.xml"
+        old.write_text("x")
+        old.chmod(0o664)
+        assert run_cli(["model", "--out", old])[0] == 0
+        assert stat.S_IMODE(old.stat().st_mode) == 0o664
+    finally:
+        os.umask(umask)
+
+
 def test_model_writes_loadable_xml_with_the_mass(tmp_path):
     import mujoco
 
@@ -462,6 +504,18 @@ def test_bad_noise_is_refused(tmp_path, out, flags, fragments):
 def test_sweep_repeats_need_noise(tmp_path):
     argv = ["sweep", "--forces", "40", "--durations", "0.2", "--repeats", "3", "--out", tmp_path / "m"]
     assert_user_error(tmp_path, argv, "repeats = 3 without noise")
+
+
+def test_simulate_takes_the_uncalibrated_set_by_name(tmp_path):
+    """--params uncalibrated names the starting values for simulate as for sweep,
+    validate and calibrate (not a file of that name)."""
+    from pushrecovery.params import uncalibrated_params
+
+    out = tmp_path / "u"
+    rc, _, err = run_cli(sim_args(out, *FAST, "--no-video", "--no-plots", "--params", "uncalibrated", "--quiet"))
+    assert rc == 0, err
+    saved = json.loads((out / "summary.json").read_text())["inputs"]["params"]
+    assert saved == {k: pytest.approx(v) for k, v in dataclasses.asdict(uncalibrated_params()).items()}
 
 
 def test_simulate_with_noise_records_its_seed(tmp_path):

@@ -143,3 +143,27 @@ def test_a_damaged_sweep_description_is_named(tmp_path):
     (out / "sweep.json").write_text("")  # e.g. a write that failed before this version
     with pytest.raises(PushRecoveryError, match="sweep.json is not a sweep description"):
         run_sweep(SPEC, out, workers=1, progress=False)
+
+
+def test_a_huge_range_is_refused_before_it_is_built():
+    """0:1e9:1 would be a billion-value list before any check (memory, then a range
+    error); it is refused from its count alone."""
+    with pytest.raises(PushRecoveryError, match=r"--forces '0:1e9:1' has 1000000001 values: at most 10000"):
+        parse_range("0:1e9:1", "--forces")
+    assert len(parse_range("0:9999:1", "--forces")) == 10_000
+
+
+@pytest.mark.parametrize("angle", ["inf", "nan"])
+def test_a_non_finite_sweep_angle_writes_nothing(tmp_path, capsys, angle):
+    out = tmp_path / "s"
+    rc = main(["sweep", "--forces", "50", "--durations", "0.2", "--angle", angle, "--out", str(out), "--quiet"])
+    assert rc == 2
+    assert "sweep angle must be a finite number" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_a_sweep_csv_that_is_a_folder_is_a_one_line_error(tmp_path):
+    out = tmp_path / "map"
+    (out / "sweep.csv").mkdir(parents=True)
+    with pytest.raises(PushRecoveryError, match="sweep.csv is not a file"):
+        run_sweep(SPEC, out, workers=1, progress=False)

@@ -417,3 +417,33 @@ def test_validate_with_no_subject_named_is_an_error(tmp_path, subjects):
     rc, stdout, err = run_cli(["validate", "--trials", path, "--subjects", subjects, "--out", out, "--quiet"])
     assert rc == 2 and stdout == "" and err.count("\n") == 1, err
     assert f"--subjects {subjects!r}: name at least one subject" in err and not out.exists()
+
+
+@pytest.mark.parametrize("command", ["validate", "calibrate"])
+def test_an_output_folder_that_is_the_data_folder_is_refused(tmp_path, command):
+    """validate's table and the trial table are both trials.csv: writing the report into
+    the data's folder would destroy the input. One line, exit 2, the table unchanged."""
+    from conftest import run_cli
+
+    path = write_table(tmp_path / "trials.csv", SYNTH)
+    before = path.read_bytes()
+    for trials in (tmp_path, path):
+        rc, stdout, err = run_cli([command, "--trials", trials, "--out", tmp_path, "--quiet"])
+        assert rc == 2 and stdout == "" and err.count("\n") == 1, err
+        assert "is the trial data's folder" in err and "--out" in err
+        assert path.read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["trials.csv"]
+
+
+def test_a_negative_trajectory_run_count_is_refused_before_any_simulation(tmp_path, monkeypatch):
+    import pushrecovery.analysis.validate as validate
+    from conftest import run_cli
+
+    def never(*a, **k):
+        raise AssertionError("simulated before the options were checked")
+
+    monkeypatch.setattr(validate, "run_validation", never)
+    path = write_table(tmp_path / "trials.csv", SYNTH)
+    rc, stdout, err = run_cli(["validate", "--trials", path, "--trajectory-runs", "-1", "--out", tmp_path / "v"])
+    assert rc == 2 and err.count("\n") == 1 and "--trajectory-runs -1" in err, err
+    assert not (tmp_path / "v").exists()

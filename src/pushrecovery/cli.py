@@ -64,7 +64,11 @@ def _parse_bounds(text: str, names: tuple[str, ...]) -> tuple[list[float], list[
         if n in CALIBRATE_DEFAULT_BOUNDS:
             lo[i], hi[i] = CALIBRATE_DEFAULT_BOUNDS[n]
     form, example = "NAME=LO:HI", "a_PUSH=0.8:1.25"
+    seen = set()
     for item, name, rng in _named_items(text, "--bounds", form, example, names, "a calibrated parameter"):
+        if name in seen:
+            raise PushRecoveryError(f"--bounds {item!r}: {name} is bounded twice; give each parameter once")
+        seen.add(name)
         a, sep, b = rng.partition(":")
         if not sep:
             raise PushRecoveryError(f"--bounds {item!r}: must read {form}, e.g. {example}")
@@ -317,9 +321,11 @@ def _cmd_simulate(args) -> int:
     }
     scenario, output = load_scenario(args.config, overrides)
     if args.params:
-        from pushrecovery.params import load_params
+        from pushrecovery.params import load_params, uncalibrated_params
 
-        scenario = dataclasses.replace(scenario, params=load_params(args.params, scenario.params))
+        # as for sweep, validate and calibrate: 'uncalibrated' names the starting values
+        params = uncalibrated_params() if args.params == "uncalibrated" else load_params(args.params, scenario.params)
+        scenario = dataclasses.replace(scenario, params=params)
     out = Path(args.out)
     check_writable(out)
     result = simulate(scenario)
@@ -375,6 +381,16 @@ def _require_trials(trials, rejected, path) -> None:
         )
 
 
+def _out_apart_from_data(out: Path, data: Path) -> None:
+    """An output folder that is the trial data's own folder would overwrite the table
+    (both are trials.csv) and could remove its files: an error."""
+    folder = data if data.is_dir() else data.parent
+    if out.exists() and folder.exists() and os.path.samefile(out, folder):
+        raise PushRecoveryError(
+            f"output folder {str(out)!r} is the trial data's folder {str(folder)!r}: give --out another folder"
+        )
+
+
 def _cmd_validate(args) -> int:
     from pushrecovery.analysis.validate import run_validation, summarize, write_validation
     from pushrecovery.data.series import COM_FILE, FORCE_FILE, attach_series
@@ -404,6 +420,9 @@ def _cmd_validate(args) -> int:
     params = params_argument(args.params)
     out = Path(args.out)
     check_writable(out)
+    _out_apart_from_data(out, path)
+    if args.trajectory_runs < 0:
+        raise PushRecoveryError(f"--trajectory-runs {args.trajectory_runs}: must be 0 (off) or more")
     import time
 
     t0 = time.perf_counter()
@@ -420,8 +439,6 @@ def _cmd_validate(args) -> int:
     summary["variability"], summary["repeats"] = dataclasses.asdict(noise), args.repeats
     trajectory = None
     folder = path if path.is_dir() else path.parent
-    if args.trajectory_runs < 0:
-        raise PushRecoveryError(f"--trajectory-runs {args.trajectory_runs}: must be 0 (off) or more")
     if args.trajectory_runs and all((folder / f).is_file() for f in (COM_FILE, FORCE_FILE)):
         trajectory = compare_trajectory(folder, every, params, n=args.trajectory_runs)
         summary["com_trajectory"] = trajectory[0]
@@ -511,6 +528,7 @@ def _cmd_calibrate(args) -> int:
     base = params_argument(args.params)
     out = Path(args.out)
     check_writable(out)
+    _out_apart_from_data(out, path)
     evaluator = DaskEvaluator(args.scheduler) if args.scheduler else LocalEvaluator(args.workers)
     created = not out.exists()
     try:

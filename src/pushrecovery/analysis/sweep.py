@@ -19,6 +19,7 @@ import dataclasses
 import json
 import math
 import os
+import shutil
 from collections.abc import Iterable
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
@@ -27,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from pushrecovery.body.model import BodyConfig
-from pushrecovery.errors import PushRecoveryError, check_range
+from pushrecovery.errors import PushRecoveryError, check_finite, check_range
 from pushrecovery.params import ModelParams
 from pushrecovery.sim.variability import Variability, check_repeats
 
@@ -47,19 +48,31 @@ COLUMNS = (
 )
 
 
+#: most values one axis of a sweep may have (a larger grid is a typo, not a study)
+MAX_RANGE_VALUES = 10_000
+
+
 def parse_range(text: str, name: str) -> list[float]:
-    """'start:stop:step' (inclusive of stop) or 'a,b,c' -> values."""
+    """'start:stop:step' (inclusive of stop) or 'a,b,c' -> values (at most MAX_RANGE_VALUES)."""
     try:
         if ":" in text:
             a, b, c = (float(x) for x in text.split(":"))
             if not all(math.isfinite(v) for v in (a, b, c)) or c <= 0 or b < a:
                 raise ValueError
             n = int(math.floor((b - a) / c + 1e-9)) + 1
+            if n > MAX_RANGE_VALUES:
+                raise PushRecoveryError(
+                    f"{name} {text!r} has {n} values: at most {MAX_RANGE_VALUES} (a larger step, or a shorter range)"
+                )
             return [round(a + i * c, 10) for i in range(n)]
         vals = [float(x) for x in text.split(",") if x.strip()]
         if not vals or not all(math.isfinite(v) for v in vals):
             raise ValueError
+        if len(vals) > MAX_RANGE_VALUES:
+            raise PushRecoveryError(f"{name} has {len(vals)} values: at most {MAX_RANGE_VALUES}")
         return vals
+    except PushRecoveryError:
+        raise
     except ValueError:
         raise PushRecoveryError(
             f"{name} {text!r} is not a range: give start:stop:step with step > 0 and stop >= start, "
@@ -84,6 +97,7 @@ class SweepSpec:
 
     def __post_init__(self) -> None:
         check_repeats(self.repeats, self.variability)
+        check_finite("sweep angle", self.angle)
         for f in self.forces:
             check_range("sweep force", f, 0.0, 5000.0, unit="N")
         for d in self.durations:
@@ -203,6 +217,9 @@ def run_sweep(spec: SweepSpec, out: Path, workers: int = 1, progress: bool = Tru
     created = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
     meta_path, csv_path = out / "sweep.json", out / "sweep.csv"
+    for p in (meta_path, csv_path):
+        if p.exists() and not p.is_file():
+            raise PushRecoveryError(f"{p} is not a file: use another --out folder")
     meta = spec.as_dict()
     if meta_path.exists():
         try:
@@ -227,6 +244,7 @@ def run_sweep(spec: SweepSpec, out: Path, workers: int = 1, progress: bool = Tru
     todo = [c for c in spec.cells() if c not in done]
     new_file = not csv_path.exists() or csv_path.stat().st_size == 0
     bar = None
+    written = 0
     if progress:
         from tqdm import tqdm
 
@@ -239,8 +257,13 @@ def run_sweep(spec: SweepSpec, out: Path, workers: int = 1, progress: bool = Tru
             for row in _map(spec, todo, workers):
                 w.writerow(row)
                 fh.flush()
+                written += 1
                 if bar is not None:
                     bar.update(1)
+    except PushRecoveryError:
+        if created and written == 0:
+            shutil.rmtree(out, ignore_errors=True)  # a sweep that never ran a cell leaves nothing
+        raise
     except OSError as exc:
         raise PushRecoveryError(
             f"cannot write {csv_path}: {exc.strerror or exc}; the rows written so far are kept, and the same "
@@ -329,7 +352,9 @@ def plot_balance_map(csv_path: Path, png: Path, title: str = "") -> None:
         i, j = durs.index(r["duration_s"]), forces.index(r["force_N"])
         grid[i, j] = order.index(r["outcome"])
         steps[i, j] = r["n_steps"]
-    fig, ax = plt.subplots(figsize=(1.0 + 0.55 * len(forces), 1.2 + 0.45 * len(durs)), constrained_layout=True)
+    # at least room for the title, the legend and the axis labels, however small the grid
+    size = (max(6.0, 1.0 + 0.55 * len(forces)), max(3.2, 1.2 + 0.45 * len(durs)))
+    fig, ax = plt.subplots(figsize=size, constrained_layout=True)
     ax.imshow(
         grid,
         origin="lower",
@@ -377,7 +402,8 @@ def _plot_probability_map(probs: dict, forces: list, durs: list, png: Path, titl
     import matplotlib.pyplot as plt
 
     moved = np.full((len(durs), len(forces)), np.nan)
-    fig, ax = plt.subplots(figsize=(1.6 + 0.6 * len(forces), 1.2 + 0.45 * len(durs)), constrained_layout=True)
+    size = (max(6.5, 1.6 + 0.6 * len(forces)), max(3.4, 1.2 + 0.45 * len(durs)))
+    fig, ax = plt.subplots(figsize=size, constrained_layout=True)
     for (f, d), p in probs.items():
         i, j = durs.index(d), forces.index(f)
         fell = p["fell"] + p["diverged"]

@@ -14,6 +14,7 @@ import contextlib
 import json
 import os
 import shutil
+import stat
 import tempfile
 from pathlib import Path
 
@@ -84,11 +85,30 @@ def write_file_atomic(path: Path, data: bytes, what: str = "file") -> None:
     """Replace ``path`` by ``data`` in one step (a hidden temporary file beside it, synced,
     then renamed): a failed write (a full disk, a folder that ``os.access`` said was
     writable and is not) leaves the old file whole and is a one-line
-    :class:`~pushrecovery.errors.PushRecoveryError` naming ``what`` and ``path``."""
+    :class:`~pushrecovery.errors.PushRecoveryError` naming ``what`` and ``path``.
+
+    A symbolic link is written through (its target is replaced, the link stays); a
+    destination that exists and is not a regular file (a folder, a pipe, a device) is an
+    error, never replaced. The new file keeps the old one's permissions, or gets the
+    usual ones (0666 less the umask) if there was none.
+    """
+    path = Path(path)
+    if path.is_symlink():
+        path = path.resolve()
+    if path.exists() and not path.is_file():
+        kind = "a folder" if path.is_dir() else "not a regular file (a pipe, a device or a socket)"
+        raise PushRecoveryError(f"cannot write {what} {str(path)!r}: it is {kind}; give a file path")
+    if path.exists():
+        mode = stat.S_IMODE(path.stat().st_mode)
+    else:
+        umask = os.umask(0)
+        os.umask(umask)
+        mode = 0o666 & ~umask
     tmp = None
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".partial", dir=path.parent)
+        os.fchmod(fd, mode)
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
             fh.flush()

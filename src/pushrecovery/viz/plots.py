@@ -17,7 +17,8 @@ def _shade_push(ax, push) -> None:
 
 
 def plot_run(result, path: Path) -> None:
-    """Three stacked panels: horizontal CoM displacement, CoM velocity, push force."""
+    """Stacked panels: horizontal CoM and XCoM displacement, CoM velocity, push force,
+    and (with a stepping controller) TtBoS with its threshold and the steps."""
     rec, push = result.recording, result.push
     t = rec.time
     ttb = rec.extras.get("ttbos_s")
@@ -27,6 +28,7 @@ def plot_run(result, path: Path) -> None:
     ax = axes[0]
     ax.plot(t, rec.com[:, 0] - x0[0], label="x (right)")
     ax.plot(t, rec.com[:, 1] - x0[1], label="y (forward)")
+    ax.plot(t, rec.xcom[:, 0] - x0[0], ls="--", color="tab:blue", alpha=0.6, label="XCoM x")
     ax.plot(t, rec.xcom[:, 1] - x0[1], ls="--", color="tab:orange", alpha=0.6, label="XCoM y")
     ax.set_ylabel("CoM displacement [m]")
     ax.legend(loc="best", fontsize=8)
