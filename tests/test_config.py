@@ -246,3 +246,48 @@ def test_a_config_without_params_uses_the_package_defaults(tmp_path):
     scenario, _ = load_scenario(f)
     assert scenario.params == dataclasses.replace(default_params(), T=0.6)
     assert load_scenario(None)[0].params == default_params()
+
+
+# --------------------------------------------------------------------------- paths in a scenario file
+
+
+def test_force_file_path_is_relative_to_the_scenario_file(tmp_path, monkeypatch, character):
+    from pushrecovery.push.push import resolve_push
+
+    sub = tmp_path / "sub"
+    sub.mkdir()
+    (sub / "only_here.csv").write_text("0\n30\n60\n30\n0\n")
+    write(sub, '[push]\nprofile = "file"\nfile = "only_here.csv"\n[sim]\nduration = 2.0\n')
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    scenario, _ = load_scenario(sub / "scenario.toml")
+    assert Path(scenario.push.file) == sub / "only_here.csv"
+    assert resolve_push(scenario.push, character).peak == 60.0
+    # the same from a relative config path
+    monkeypatch.chdir(tmp_path)
+    scenario, _ = load_scenario("sub/scenario.toml")
+    assert Path(scenario.push.file) == Path("sub/only_here.csv")
+    # a file given as an override (--force-file) stays relative to the current directory
+    scenario, _ = load_scenario("sub/scenario.toml", {"push": {"file": "mine.csv"}})
+    assert scenario.push.file == "mine.csv"
+    # an absolute path is kept
+    absolute = str(tmp_path / "abs.csv")
+    write(sub, f'[push]\nprofile = "file"\nfile = "{absolute}"\n', "abs.toml")
+    assert load_scenario(sub / "abs.toml")[0].push.file == absolute
+
+
+def test_file_profile_in_a_scenario_file_lasts_the_file(tmp_path, character):
+    from pushrecovery.push.push import resolve_push
+
+    (tmp_path / "f.csv").write_text("\n".join(["0", *["50"] * 199]) + "\n")  # 200 samples: 0.995 s at 200 Hz
+    cfg = write(tmp_path, '[push]\nprofile = "file"\nfile = "f.csv"\n')
+    scenario, _ = load_scenario(cfg)
+    assert scenario.push.duration is None
+    assert resolve_push(scenario.push, character).duration == pytest.approx(199 / 200)
+
+
+def test_config_file_that_is_not_text(tmp_path):
+    cfg = tmp_path / "bad.toml"
+    cfg.write_bytes(b"\xff\xfe[push]\n")
+    assert_user_error(tmp_path, ["simulate", "--config", cfg, "--out", tmp_path / "out"], str(cfg), "UTF-8")

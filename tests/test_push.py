@@ -173,3 +173,71 @@ def test_tick_forces_equal_the_interval_means(character, kind):
     t0 = np.arange(300) * 0.005
     expected = [push.mean_force(t, t + 0.005) for t in t0]
     np.testing.assert_allclose(push.mean_forces(t0, 0.005), expected, rtol=1e-12, atol=1e-12)
+
+
+# --------------------------------------------------------------------------- force files
+
+
+def force_file(tmp_path, values, name="force.csv"):
+    f = tmp_path / name
+    f.write_text("\n".join(str(v) for v in values) + "\n")
+    return f
+
+
+def test_file_profile_without_duration_lasts_the_file(tmp_path, character):
+    """No duration: the series at its sample rate ((n - 1) / rate); a duration stretches it."""
+    vals = np.array([0.0, 20.0, 60.0, 80.0, 40.0, 10.0, 0.0])
+    f = force_file(tmp_path, vals)
+    assert PushConfig(profile="file", file=str(f)).duration is None
+    push = resolve_push(PushConfig(profile="file", file=str(f), sample_rate=10.0), character)
+    assert push.duration == pytest.approx(0.6)
+    assert push.peak == 80.0
+    assert push.impulse == pytest.approx(np.trapezoid(vals, dx=0.1))
+    stretched = resolve_push(PushConfig(profile="file", file=str(f), sample_rate=10.0, duration=1.2), character)
+    assert stretched.duration == 1.2
+    assert stretched.impulse == pytest.approx(2 * push.impulse)
+    # the analytic shapes keep their 0.4 s default
+    assert PushConfig(force=50.0).duration == 0.4
+    assert resolve_push(PushConfig(force=50.0), character).duration == 0.4
+
+
+def test_force_file_that_is_not_text(tmp_path):
+    f = tmp_path / "x.csv"
+    f.write_bytes(b"\xff\xfe\x00\x01garbage")
+    with pytest.raises(PushRecoveryError, match="UTF-8") as exc:
+        read_force_series(f, rate=200.0)
+    assert str(f) in str(exc.value) and "\n" not in str(exc.value)
+
+
+def test_force_file_with_a_time_column_is_refused(tmp_path):
+    f = tmp_path / "two.csv"
+    f.write_text("time,force\n0,1\n0.1,2\n0.2,3\n")
+    with pytest.raises(PushRecoveryError, match=r"line 2: 2 values in one row \(0, 1\)") as exc:
+        read_force_series(f, rate=200.0)
+    assert str(f) in str(exc.value) and "one force value in N per line" in str(exc.value)
+    # one row of values (after a header) is the other documented layout
+    g = tmp_path / "row.csv"
+    g.write_text("force_N\n0, 10, 40, 10, 0\n")
+    np.testing.assert_array_equal(read_force_series(g, rate=200.0).values, [0, 10, 40, 10, 0])
+
+
+def test_force_file_peak_is_limited_like_force(tmp_path, character):
+    f = force_file(tmp_path, [0.0, 10.0, 1e300, 5.0])
+    with pytest.raises(PushRecoveryError, match=r"line 3: force 1e\+300 N is out of range.*at most 5000 N") as exc:
+        resolve_push(PushConfig(profile="file", file=str(f)), character)
+    assert str(f) in str(exc.value)
+    # large raw values are fine once scaled to a peak force within the limit
+    big = force_file(tmp_path, [0.0, 8000.0, 0.0], "big.csv")
+    assert resolve_push(PushConfig(profile="file", file=str(big), force=100.0), character).peak == 100.0
+    # ... but not when the impulse needs a peak above it
+    with pytest.raises(PushRecoveryError, match=r"line 2: force 8000 N \(a peak of 20000 N once scaled to the impulse"):
+        resolve_push(PushConfig(profile="file", file=str(big), impulse=100.0, duration=0.01), character)
+    with pytest.raises(PushRecoveryError, match=r"push impulse 100 N·s over 0.01 s needs a peak force of 20000 N"):
+        resolve_push(PushConfig(impulse=100.0, duration=0.01), character)
+
+
+def test_missing_force_names_the_fields_and_the_flags(character):
+    with pytest.raises(PushRecoveryError, match=r"push\.force \[N\] or push\.impulse.*--force N or --impulse"):
+        resolve_push(PushConfig(duration=0.3), character)
+    with pytest.raises(PushRecoveryError, match=r"push\.file \(--force-file PATH\)"):
+        PushConfig(profile="file")

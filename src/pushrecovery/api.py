@@ -10,7 +10,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping, MutableMapping
 from dataclasses import asdict, dataclass, field
+from os import PathLike
 from pathlib import Path
 from typing import Any
 
@@ -19,7 +21,7 @@ from pushrecovery.body.character import Character, make_character
 from pushrecovery.body.model import BodyConfig, PhysicsConfig
 from pushrecovery.control.recovery import RecoveryController
 from pushrecovery.control.standing import StandingController
-from pushrecovery.errors import PushRecoveryError, check_choice
+from pushrecovery.errors import PushRecoveryError, check_choice, check_instance, short_repr
 from pushrecovery.io.config_file import OutputConfig, check_keys, dataclass_from_mapping, read_toml
 from pushrecovery.params import ModelParams, default_params
 from pushrecovery.push.push import Push, PushConfig, resolve_push
@@ -45,7 +47,14 @@ class Scenario:
     variability: Variability = field(default_factory=Variability)
 
     def __post_init__(self) -> None:
+        check_instance("Scenario body", self.body, BodyConfig)
+        if self.push is not None:
+            check_instance("Scenario push", self.push, PushConfig)
+        check_instance("Scenario sim", self.sim, SimConfig)
+        check_instance("Scenario physics", self.physics, PhysicsConfig)
         check_choice("controller", self.controller, CONTROLLERS)
+        check_instance("Scenario params", self.params, ModelParams)
+        check_instance("Scenario variability", self.variability, Variability)
 
     def as_dict(self) -> dict[str, Any]:
         """Plain-data form (the ``inputs`` of ``summary.json``)."""
@@ -71,12 +80,29 @@ _SECTIONS = {
 }
 
 
-def load_scenario(path: str | Path | None = None, overrides: dict[str, dict[str, Any]] | None = None):
+def load_scenario(
+    path: str | Path | None = None, overrides: dict[str, dict[str, Any]] | None = None
+) -> tuple[Scenario, OutputConfig]:
     """Scenario and OutputConfig from a TOML file, with ``overrides`` (per table) on top.
 
     ``overrides`` maps table names to key/value pairs (the CLI's flags); ``None`` values
-    are ignored. Returns ``(scenario, output_config)``.
+    are ignored. Returns ``(scenario, output_config)``: run the one with
+    :func:`simulate`, pass the other to :meth:`Result.save`
+    (``scenario, output = load_scenario(path)``).
     """
+    if path is not None and not isinstance(path, str | PathLike):
+        raise PushRecoveryError(f"load_scenario: path must be a file path or None, got {short_repr(path)}")
+    if overrides is not None:
+        if not isinstance(overrides, Mapping):
+            raise PushRecoveryError(
+                f"load_scenario: overrides must be a mapping of table name to {{key: value}}, got {short_repr(overrides)}"
+            )
+        check_keys(overrides, _SECTIONS, "load_scenario's overrides")
+        for name, table in overrides.items():
+            if not isinstance(table, Mapping):
+                raise PushRecoveryError(
+                    f"load_scenario: overrides[{name!r}] must be a mapping of key to value, got {short_repr(table)}"
+                )
     data: dict[str, Any] = read_toml(path) if path is not None else {}
     where_file = f" of {path}" if path is not None else ""
     check_keys(data, [*_SECTIONS, "controller"], f"the config file{where_file}")
@@ -141,11 +167,28 @@ def make_controller(scenario: Scenario, character: Character):
 
 def simulate(scenario: Scenario | None = None, character: Character | None = None) -> Result:
     """Build the character (unless given), run the scenario and summarise it."""
+    if scenario is not None:
+        _check_scenario("simulate's scenario", scenario)
+    if character is not None:
+        check_instance("simulate's character", character, Character, "build one with make_character(body)")
     scenario = scenario or Scenario()
     ch = character or make_character(scenario.body, scenario.physics)
     push = resolve_push(scenario.push, ch, gain=scenario.params.a_PUSH) if scenario.push is not None else None
     sim = Simulation(ch, make_controller(scenario, ch), push, scenario.sim, scenario.variability)
     return _result(scenario, ch, push, *sim.run())
+
+
+def _check_scenario(name: str, scenario) -> None:
+    """Raise unless ``scenario`` is a :class:`Scenario`, saying what to do with a file path."""
+    if isinstance(scenario, tuple) and scenario and isinstance(scenario[0], Scenario):
+        raise PushRecoveryError(
+            f"{name} must be a Scenario, got a tuple ({type(scenario[0]).__name__}, ...): "
+            "load_scenario returns (scenario, output), pass the scenario alone"
+        )
+    hint = ""
+    if isinstance(scenario, str | PathLike):
+        hint = f"for a scenario file, write scenario, output = load_scenario({str(scenario)!r})"
+    check_instance(name, scenario, Scenario, hint)
 
 
 def _result(scenario: Scenario, ch: Character, push: Push | None, rec: Recording, events: RunEvents) -> Result:
@@ -167,7 +210,24 @@ def simulate_many(scenarios, character: Character | None = None, characters: dic
     ``characters``, where given, is a cache ``(body, physics) -> Character`` that is
     read and filled (a worker's, so that it compiles each body once).
     """
-    scenarios = list(scenarios)
+    if isinstance(scenarios, Scenario):
+        raise PushRecoveryError("simulate_many takes a list of Scenarios, got one Scenario: pass [scenario]")
+    if isinstance(scenarios, str | PathLike):
+        raise PushRecoveryError(
+            f"simulate_many takes a list of Scenarios, got the path {str(scenarios)!r}: read a file with load_scenario"
+        )
+    try:
+        scenarios = list(scenarios)
+    except TypeError:
+        raise PushRecoveryError(f"simulate_many takes a list of Scenarios, got {short_repr(scenarios)}") from None
+    for i, s in enumerate(scenarios):
+        _check_scenario(f"simulate_many: scenario {i}", s)
+    if character is not None:
+        check_instance("simulate_many's character", character, Character, "build one with make_character(body)")
+    if characters is not None and not isinstance(characters, MutableMapping):
+        raise PushRecoveryError(
+            f"simulate_many's characters must be a dict (body, physics) -> Character, got {short_repr(characters)}"
+        )
     groups: dict[tuple, list[int]] = {}
     for i, s in enumerate(scenarios):
         key = (s.body, s.physics, s.sim, s.controller, s.params, s.variability)

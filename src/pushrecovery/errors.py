@@ -9,11 +9,49 @@ status 2; library callers can catch the one type.
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Iterable
 
 
 class PushRecoveryError(ValueError):
     """A user-facing error: bad input, bad file or bad configuration."""
+
+
+def short_repr(value, limit: int = 120) -> str:
+    """``repr(value)`` on one line, cut to about ``limit`` characters (for messages)."""
+    r = " ".join(repr(value).split())
+    return r if len(r) <= limit else r[: limit - 3] + "..."
+
+
+def check_real(name: str, value: float) -> float:
+    """Return ``value`` unchanged if it is a real number (an int, a float, a numpy number).
+
+    Unlike :func:`check_finite`, which converts with ``float()``, this refuses strings
+    (``"1.7"``) and bools, which ``float()`` would accept; use it before the range check
+    of a configuration field so that a wrong type fails here, not deep in a run.
+    """
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise PushRecoveryError(f"{name} must be a number, got {short_repr(value)}")
+    return value
+
+
+def check_bool(name: str, value: bool) -> bool:
+    """Return ``value`` if it is ``True`` or ``False`` (not a string, a number or None)."""
+    if not isinstance(value, bool):
+        raise PushRecoveryError(f"{name} must be True or False, got {short_repr(value)}")
+    return value
+
+
+def check_instance(name: str, value, cls: type, hint: str = "") -> None:
+    """Raise unless ``value`` is a ``cls``; ``hint`` (what to do instead) ends the message.
+
+    A dict where a configuration object is meant gets the hint to build one from it.
+    """
+    if not isinstance(value, cls):
+        if not hint and isinstance(value, dict):
+            hint = f"build one with {cls.__name__}(**mapping)"
+        more = f": {hint}" if hint else ""
+        raise PushRecoveryError(f"{name} must be a {cls.__name__}, got {short_repr(value)}{more}")
 
 
 def check_finite(name: str, value: float) -> float:

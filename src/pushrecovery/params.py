@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pushrecovery.errors import PushRecoveryError, check_finite
+from pushrecovery.errors import PushRecoveryError, check_finite, check_real
 
 
 @dataclass(frozen=True)
@@ -83,7 +83,7 @@ class ModelParams:
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
-            v = check_finite(f"parameter {f.name}", getattr(self, f.name))
+            v = check_finite(f"parameter {f.name}", check_real(f"parameter {f.name}", getattr(self, f.name)))
             b = BOUNDS[f.name]
             if not b.lo <= v <= b.hi:
                 raise PushRecoveryError(

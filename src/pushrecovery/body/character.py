@@ -15,6 +15,7 @@ from pushrecovery.body import anthropometry as A
 from pushrecovery.body import names
 from pushrecovery.body.joints import DOF_NAMES, DOFS
 from pushrecovery.body.model import BodyConfig, PhysicsConfig, build_model, standing_qpos
+from pushrecovery.errors import check_instance
 
 
 @dataclass
@@ -101,6 +102,10 @@ def make_character(
     kd: np.ndarray | None = None,
 ) -> Character:
     """Build and compile a character."""
+    if body is not None:
+        check_instance("make_character's body", body, BodyConfig)
+    if physics is not None:
+        check_instance("make_character's physics", physics, PhysicsConfig)
     body = body or BodyConfig()
     physics = physics or PhysicsConfig()
     return Character(build_model(body, physics, kp, kd), body, physics)

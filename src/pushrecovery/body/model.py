@@ -29,7 +29,7 @@ import numpy as np
 from pushrecovery.body import anthropometry as A
 from pushrecovery.body import names
 from pushrecovery.body.joints import DOFS, N_DOF
-from pushrecovery.errors import PushRecoveryError, check_range
+from pushrecovery.errors import PushRecoveryError, check_bool, check_range, check_real
 
 G = 9.81  #: gravitational acceleration [m/s^2]
 
@@ -72,6 +72,9 @@ class BodyConfig:
     leg_contact: bool = True
 
     def __post_init__(self) -> None:
+        for name in ("height", "mass", "friction"):
+            check_real(name, getattr(self, name))
+        check_bool("leg_contact", self.leg_contact)
         h = check_range("height", self.height, *A.HEIGHT_RANGE_M, unit="m")
         m = check_range("mass", self.mass, *A.MASS_RANGE_KG, unit="kg")
         bmi = m / h**2
@@ -99,7 +102,9 @@ class PhysicsConfig:
     ground: bool = True
 
     def __post_init__(self) -> None:
-        check_range("timestep", self.timestep, 1e-5, 0.01, unit="s")
+        check_range("timestep", check_real("timestep", self.timestep), 1e-5, 0.01, unit="s")
+        check_bool("gravity", self.gravity)
+        check_bool("ground", self.ground)
 
 
 @dataclass(frozen=True)

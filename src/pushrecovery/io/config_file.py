@@ -4,7 +4,9 @@ A scenario file has up to five tables: ``[body]``, ``[push]``, ``[sim]``, ``[phy
 and ``[output]``, whose keys are the fields of :class:`~pushrecovery.body.model.BodyConfig`,
 :class:`~pushrecovery.push.push.PushConfig`, :class:`~pushrecovery.sim.config.SimConfig`,
 :class:`~pushrecovery.body.model.PhysicsConfig` and :class:`OutputConfig`. Any other
-table or key is an error that names it and lists the known ones.
+table or key is an error that names it and lists the known ones. A relative path in a
+scenario file (the keys of :data:`PATH_KEYS`, such as ``[push] file``) is relative to the
+file's own folder, not to the current directory.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from pushrecovery.errors import PushRecoveryError, check_range
+from pushrecovery.errors import PushRecoveryError, check_bool, check_range, check_real
 
 
 @dataclass(frozen=True)
@@ -37,23 +39,44 @@ class OutputConfig:
     height: int = 480
 
     def __post_init__(self) -> None:
-        check_range("video fps", self.fps, 1.0, 240.0, unit="1/s")
+        check_bool("video", self.video)
+        check_bool("plots", self.plots)
+        check_range("video fps", check_real("video fps", self.fps), 1.0, 240.0, unit="1/s")
         for name in ("width", "height"):
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or v < 64 or v > 1920 or v % 16:
                 raise PushRecoveryError(f"video {name} = {v!r} pixels: must be a multiple of 16 between 64 and 1920")
 
 
+#: the keys of a scenario file's tables that hold file paths
+PATH_KEYS: dict[str, tuple[str, ...]] = {"push": ("file",)}
+
+
 def read_toml(path: str | Path) -> dict[str, Any]:
-    """Parse a TOML file; errors name the file and the problem."""
+    """Parse a TOML file; errors name the file and the problem.
+
+    Relative paths under :data:`PATH_KEYS` are resolved against the file's folder (an
+    absolute path is kept as it is).
+    """
     p = Path(path)
     try:
         with p.open("rb") as fh:
-            return tomllib.load(fh)
+            data = tomllib.load(fh)
     except OSError as exc:
         raise PushRecoveryError(f"cannot read config file {str(p)!r}: {exc.strerror or exc}") from None
     except tomllib.TOMLDecodeError as exc:
         raise PushRecoveryError(f"{p}: not valid TOML: {exc}") from None
+    except UnicodeDecodeError:
+        raise PushRecoveryError(f"{p}: is not a text file (cannot decode the config file as UTF-8)") from None
+    for table, keys in PATH_KEYS.items():
+        section = data.get(table)
+        if not isinstance(section, dict):
+            continue
+        for key in keys:
+            value = section.get(key)
+            if isinstance(value, str) and value and not Path(value).is_absolute():
+                section[key] = str(p.parent / value)
+    return data
 
 
 def check_keys(mapping: dict[str, Any], known: typing.Iterable[str], where: str) -> None:

@@ -97,15 +97,20 @@ def standard_profile(kind: str, exponent: float = 2.0) -> Profile:
 
 @dataclass(frozen=True)
 class ForceSeries:
-    """A measured force series: values [N] sampled at ``rate`` [Hz]."""
+    """A measured force series: values [N] sampled at ``rate`` [Hz].
+
+    ``lines`` holds the file line of each sample (1-based; empty when the series was not
+    read from a file), so that errors about a sample can name where it is.
+    """
 
     values: np.ndarray
     rate: float
     path: str = ""
+    lines: tuple[int, ...] = field(default=(), repr=False)
 
     @property
     def duration(self) -> float:
-        """Length of the series [s]."""
+        """Length of the series at its sample rate, (n - 1) / rate [s]."""
         return (len(self.values) - 1) / self.rate
 
     @property
@@ -113,46 +118,77 @@ class ForceSeries:
         """Peak force [N]."""
         return float(np.max(self.values))
 
+    def where(self, i: int) -> str:
+        """``"PATH: line L"`` of sample ``i``, for error messages."""
+        line = f"line {self.lines[i]}" if i < len(self.lines) else f"sample {i + 1}"
+        return f"{self.path}: {line}" if self.path else line
+
     def profile(self) -> Profile:
         """Unit-peak shape of the series."""
         return Profile("file", self.values / self.peak)
 
 
 def read_force_series(path: str | Path, rate: float) -> ForceSeries:
-    """Read a CSV with one force value [N] per sample (one per line or one row).
+    """Read a CSV of force values [N], one per sample: one value per line, or one row.
 
-    Blank lines are skipped; an optional first line that is not a number is taken as a
-    header. Raises :class:`PushRecoveryError` naming the file, line and value on any
-    malformed content, and when the series has fewer than 2 samples, a negative, NaN or
-    infinite value, or no positive value.
+    The series lasts (n - 1) / ``rate`` [s] for n samples. Blank lines are skipped; an
+    optional first line that is not a number is taken as a header. A file of several
+    rows with more than one value in a row (a time column, say) is refused: give the
+    forces alone and their rate. Raises :class:`PushRecoveryError` naming the file, line
+    and value on any malformed content (also a file that is not UTF-8 text), and when the
+    series has fewer than 2 samples, a negative, NaN or infinite value, or no positive
+    value.
     """
     from pushrecovery.errors import check_range
 
     check_range("force sample rate", rate, 0.0, 1e6, unit="Hz", lo_open=True)
     p = Path(path)
     try:
-        text = p.read_text()
+        text = p.read_text(encoding="utf-8-sig")
     except OSError as exc:
         raise PushRecoveryError(f"cannot read force file {str(p)!r}: {exc.strerror or exc}") from None
-    vals: list[float] = []
-    rows = list(csv.reader(text.splitlines()))
-    for ln, row in enumerate(rows, start=1):
+    except UnicodeDecodeError:
+        raise PushRecoveryError(f"{p}: is not a text file (cannot decode the force file as UTF-8)") from None
+    data: list[tuple[int, list[str]]] = []
+    for ln, row in enumerate(csv.reader(text.splitlines()), start=1):
         cells = [c.strip() for c in row if c.strip() != ""]
+        if not cells:
+            continue
+        if ln == 1 and not data and not _is_number(cells[0]):
+            continue  # header line
+        data.append((ln, cells))
+    if len(data) > 1:
+        for ln, cells in data:
+            if len(cells) > 1:
+                raise PushRecoveryError(
+                    f"{p}: line {ln}: {len(cells)} values in one row ({', '.join(cells)}): a force file holds one "
+                    "force value in N per line, or all in a single row, with no time column (give the sample rate)"
+                )
+    vals: list[float] = []
+    lines: list[int] = []
+    for ln, cells in data:
         for cell in cells:
             try:
                 v = float(cell)
             except ValueError:
-                if ln == 1 and not vals:
-                    break  # header line
                 raise PushRecoveryError(
                     f"{p}: line {ln}: {cell!r} is not a number (expected one force value in N per sample)"
                 ) from None
             if not math.isfinite(v) or v < 0:
                 raise PushRecoveryError(f"{p}: line {ln}: force {cell!r} must be a finite value >= 0 N")
             vals.append(v)
+            lines.append(ln)
     if len(vals) < 2:
         raise PushRecoveryError(f"{p}: holds {len(vals)} force sample(s): need at least 2")
     arr = np.array(vals)
     if arr.max() <= 0:
         raise PushRecoveryError(f"{p}: every force sample is 0: need a positive peak")
-    return ForceSeries(arr, float(rate), str(p))
+    return ForceSeries(arr, float(rate), str(p), tuple(lines))
+
+
+def _is_number(cell: str) -> bool:
+    try:
+        float(cell)
+    except ValueError:
+        return False
+    return True

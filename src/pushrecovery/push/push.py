@@ -17,8 +17,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pushrecovery.errors import PushRecoveryError, check_choice, check_finite, check_range
+from pushrecovery.errors import PushRecoveryError, check_choice, check_finite, check_range, check_real
 from pushrecovery.push.profile import PROFILES, ForceSeries, Profile, standard_profile
+
+#: largest peak push force [N]: of ``force``, and of a force file's values once scaled
+MAX_FORCE = 5000.0
+#: push duration [s] of the analytic profiles when none is given
+DEFAULT_DURATION = 0.4
 
 
 @dataclass(frozen=True)
@@ -26,14 +31,18 @@ class PushConfig:
     """What the push is. Give ``force`` (peak [N]) or ``impulse`` [N·s], not both.
 
     Attributes:
-        force: peak force [N]. With neither force nor impulse and a file profile, the
-            file's own values are used.
-        impulse: total impulse [N·s]; the peak follows from the profile's area.
-        duration: push duration [s]; for a file profile without it, the file's length.
+        force: peak force [N], at most 5000. With neither force nor impulse and a file
+            profile, the file's own values are used.
+        impulse: total impulse [N·s]; the peak follows from the profile's area (and
+            must be at most 5000 N).
+        duration: push duration [s]. Not given: 0.4 s for the analytic profiles, and
+            for a file profile the file's own length, (n - 1) / ``sample_rate`` for n
+            samples; given, the file's series is stretched to it.
         angle: horizontal direction [deg], 90 = from behind (see module docstring).
         start: push onset [s], after the settle phase.
         profile: one of rectangle, triangle, half-sine, power-sine, file.
-        file: force series CSV (one value per sample) for ``profile = "file"``.
+        file: force series CSV (one value per sample) for ``profile = "file"``; a
+            relative path in a scenario file is relative to that file's folder.
         sample_rate: the file's sample rate [Hz].
         body: body pushed.
         point_height: height of the point of application above the floor, standing
@@ -43,7 +52,7 @@ class PushConfig:
 
     force: float | None = None
     impulse: float | None = None
-    duration: float | None = 0.4
+    duration: float | None = None
     angle: float = 90.0
     start: float = 1.0
     profile: str = "triangle"
@@ -55,22 +64,27 @@ class PushConfig:
 
     def __post_init__(self) -> None:
         check_choice("profile", self.profile, PROFILES)
+        for name in ("force", "impulse", "duration", "point_height"):
+            if getattr(self, name) is not None:
+                check_real(f"push {name}", getattr(self, name))
+        for name in ("angle", "start", "sample_rate", "exponent"):
+            check_real(f"push {name}", getattr(self, name))
         if self.force is not None and self.impulse is not None:
             raise PushRecoveryError(
                 f"give the push as peak force or as impulse, not both (force={self.force!r}, impulse={self.impulse!r})"
             )
         if self.force is not None:
-            check_range("push force", self.force, 0.0, 5000.0, unit="N")
+            check_range("push force", self.force, 0.0, MAX_FORCE, unit="N")
         if self.impulse is not None:
             check_range("push impulse", self.impulse, 0.0, 2000.0, unit="N·s")
+        if self.duration is None and self.profile != "file":
+            object.__setattr__(self, "duration", DEFAULT_DURATION)
         if self.duration is not None:
             check_range("push duration", self.duration, 0.0, 60.0, unit="s", lo_open=True)
-        elif self.profile != "file":
-            raise PushRecoveryError(f"push duration is required for the {self.profile!r} profile")
         check_finite("push angle", self.angle)
         check_range("push start", self.start, 0.0, None, unit="s")
         if self.profile == "file" and not self.file:
-            raise PushRecoveryError("profile 'file' needs a force file (--force-file PATH)")
+            raise PushRecoveryError("profile 'file' needs a force file: push.file (--force-file PATH)")
         if self.profile != "file" and self.file:
             raise PushRecoveryError(f"a force file was given but the profile is {self.profile!r}: use profile 'file'")
         if self.point_height is not None:
@@ -146,12 +160,31 @@ def resolve_push(cfg: PushConfig, character, series: ForceSeries | None = None, 
             peak = cfg.force
         else:
             peak = cfg.impulse / (duration * profile.area)
+        if not peak <= MAX_FORCE:
+            i = int(np.argmax(series.values))
+            scaled = (
+                f" (a peak of {peak:g} N once scaled to the impulse {cfg.impulse:g} N·s over {duration:g} s)"
+                if cfg.impulse is not None
+                else ""
+            )
+            raise PushRecoveryError(
+                f"{series.where(i)}: force {series.values[i]:g} N{scaled} is out of range: "
+                f"the peak push force must be at most {MAX_FORCE:g} N"
+            )
     else:
         profile = standard_profile(cfg.profile, cfg.exponent)
         duration = cfg.duration
         if cfg.force is None and cfg.impulse is None:
-            raise PushRecoveryError("give the push as peak force (--force N) or impulse (--impulse N·s)")
+            raise PushRecoveryError(
+                "give the push as peak force or impulse: push.force [N] or push.impulse [N·s] "
+                "(on the command line --force N or --impulse N·s)"
+            )
         peak = cfg.force if cfg.force is not None else cfg.impulse / (duration * profile.area)
+        if not peak <= MAX_FORCE:
+            raise PushRecoveryError(
+                f"push impulse {cfg.impulse:g} N·s over {duration:g} s needs a peak force of {peak:g} N with the "
+                f"{cfg.profile} profile: the peak push force must be at most {MAX_FORCE:g} N"
+            )
     bid = character.body_id(cfg.body)
     d = character.new_data()
     lo, hi = body_vertical_extent(character, bid, d)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from pushrecovery.errors import PushRecoveryError, check_range
+from pushrecovery.errors import PushRecoveryError, check_range, check_real
 
 
 @dataclass(frozen=True)
@@ -39,6 +39,10 @@ class SimConfig:
     stop_after_rest: float | None = None
 
     def __post_init__(self) -> None:
+        for name in ("duration", "control_period", "settle", "fall_com_fraction", "rest_speed", "after_fall"):
+            check_real(f"sim {name}", getattr(self, name))
+        if self.stop_after_rest is not None:
+            check_real("sim stop_after_rest", self.stop_after_rest)
         check_range("simulation duration", self.duration, 0.0, 600.0, unit="s", lo_open=True)
         check_range("control period", self.control_period, 1e-4, 0.1, unit="s")
         check_range("settle time", self.settle, 0.0, None, unit="s")

@@ -150,5 +150,6 @@ def summarize(rec: Recording, events, push, rest_speed: float) -> dict:
         "push_impulse_requested_Ns": push.impulse if push is not None else 0.0,
         "push_impulse_applied_Ns": events.applied_impulse,
         "push_peak_force_N": push.peak if push is not None else 0.0,
+        "push_duration_s": push.duration if push is not None else 0.0,
         "simulated_time_s": float(rec.time[-1]) if rec.n else 0.0,
     }

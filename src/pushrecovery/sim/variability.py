@@ -37,7 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pushrecovery.errors import PushRecoveryError, check_range
+from pushrecovery.errors import PushRecoveryError, check_range, check_real
 
 
 @dataclass(frozen=True)
@@ -64,6 +64,8 @@ class Variability:
     def __post_init__(self) -> None:
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise PushRecoveryError(f"variability seed = {self.seed!r}: must be an integer >= 0")
+        for name in ("velocity_noise", "position_noise", "torque_noise", "noise_time"):
+            check_real(f"variability {name}", getattr(self, name))
         check_range("velocity noise", self.velocity_noise, 0.0, 1.0, unit="m/s")
         check_range("position noise", self.position_noise, 0.0, 0.2, unit="m")
         check_range("torque noise", self.torque_noise, 0.0, 1.0)
