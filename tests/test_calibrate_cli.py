@@ -72,6 +72,30 @@ def test_calibrate_cli_refuses_unknown_parameter(tmp_path):
     assert rc == 2 and "unknown parameter 'bogus'" in err
 
 
+@pytest.mark.parametrize("names", ["T", "kp_hip,a_VEL", "S"])
+def test_joint_stage_refuses_what_its_cost_cannot_inform(tmp_path, names):
+    """The joint stage's cost (tracking error + effort) compares with no measurement: it
+    calibrates joint gains only, and a model parameter is refused before anything runs."""
+    bad = [n for n in names.split(",") if not n.startswith(("kp_", "kd_"))][0]
+    missing = tmp_path / "no-such-trials"  # were the names let through, the run would stop here
+    argv = ["calibrate", "--stage", "joint", "--names", names, "--trials", missing, "--out", tmp_path / "x"]
+    rc, out, err = run_cli(argv)
+    assert rc == 2 and out == "" and err.count("\n") == 1, err
+    assert f"--stage joint cannot calibrate {bad}: " in err and "allowed are kp_waist, kd_waist" in err
+    assert "kd_elbow" in err and not (tmp_path / "x").exists()
+
+
+def test_joint_stage_takes_the_gains_and_the_model_stage_any_parameter(tmp_path):
+    from pushrecovery.calibration.cost import JOINT_STAGE_PARAMS
+
+    assert all(n.startswith(("kp_", "kd_")) for n in JOINT_STAGE_PARAMS) and len(JOINT_STAGE_PARAMS) == 18
+    missing = tmp_path / "no-such-trials"  # the names pass; the run then stops at the missing table
+    for stage, names in (("joint", "kp_hip,kd_swing_knee"), ("joint", None), ("model", "T,kp_ankle")):
+        argv = ["calibrate", "--stage", stage, "--trials", missing, "--out", tmp_path / "x"]
+        rc, _, err = run_cli(argv + (["--names", names] if names else []))
+        assert rc == 2 and "cannot calibrate" not in err and str(missing) in err, err
+
+
 def test_validate_subject_filter(tmp_path):
     if not (DATA / "trials.csv").is_file():
         pytest.skip(f"the push-trial data ({DATA}) is absent: set PUSHRECOVERY_DATA to its folder")
@@ -138,7 +162,7 @@ def test_calibrate_cli_keeps_the_push_physical_unless_told(tmp_path):
         ("T=0.2:0.9", "'T' is not a calibrated parameter"),
         ("a_VEL=x:3", "LO and HI must be numbers"),
         ("a_VEL=50:10", "must be increasing"),
-        ("a_VEL=-5:10", "within [0, 400]"),
+        ("a_VEL=-5:10", "[-5, 10] N·s/m must be increasing and within [0, 400] N·s/m"),
         ("a_VEL=5:10,a_VEL=20:30", "a_VEL is bounded twice"),
     ],
 )

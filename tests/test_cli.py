@@ -229,6 +229,50 @@ def test_force_file_with_analytic_profile(tmp_path, out):
     )
 
 
+@pytest.mark.parametrize("profile", ["triangle", "rectangle", "half-sine"])
+@pytest.mark.parametrize("exponent", ["3", "2"])
+def test_exponent_with_another_profile_is_refused(tmp_path, out, profile, exponent):
+    """--exponent shapes only the power-sine push: with another profile it would be
+    ignored, even at its default value."""
+    assert_user_error(
+        tmp_path,
+        sim_args(out, *FAST, "--profile", profile, "--exponent", exponent),
+        f"--exponent {exponent} applies only to the power-sine profile",
+        f"the profile is {profile!r}",
+        "--profile power-sine",
+    )
+
+
+def test_exponent_in_a_scenario_file_with_another_profile_is_refused(tmp_path, out):
+    cfg = tmp_path / "scenario.toml"
+    cfg.write_text('[push]\nforce = 40.0\nprofile = "half-sine"\nexponent = 2.0\n')
+    assert_user_error(
+        tmp_path,
+        sim_args(out, "--config", cfg),
+        f"exponent = 2 in [push] of {cfg} applies only to the power-sine profile",
+        "'half-sine'",
+    )
+
+
+def test_push_body_without_height_is_pushed_on_that_body(tmp_path):
+    """--push-body alone: the point is on that body (the middle of its height), not at the
+    thorax's default height, which lies off every other body."""
+    out = tmp_path / "foot"
+    rc, _, err = run_cli(sim_args(out, *FAST, "--push-body", "foot_r", "--no-video", "--no-plots", "--quiet"))
+    assert rc == 0, err
+    assert json.loads((out / "summary.json").read_text())["inputs"]["push"]["body"] == "foot_r"
+
+
+def test_push_height_off_the_body_names_its_range_without_a_negative_zero(tmp_path, out):
+    line = assert_user_error(
+        tmp_path,
+        sim_args(out, *FAST, "--push-body", "foot_r", "--push-height", "0.5"),
+        "push point height 0.5 m is outside the foot_r (0.000-0.0",
+        "m above the floor when standing",
+    )
+    assert "-0.000" not in line
+
+
 # --------------------------------------------------------------------------- output folder
 
 

@@ -35,6 +35,20 @@ def test_out_of_bounds_value_is_refused():
         ModelParams(T=5.0)
 
 
+def test_a_parameter_out_of_range_names_the_unit_of_its_bounds(tmp_path):
+    """The bounds carry the unit as the value does; a dimensionless ('-') one has none."""
+    f = tmp_path / "p.toml"
+    f.write_text("[params]\nT = 100.0\n")
+    with pytest.raises(PushRecoveryError) as exc:
+        load_params(f)
+    assert str(exc.value) == "parameter T = 100.0 s is out of range: must be between 0.1 and 1.5 s"
+    with pytest.raises(PushRecoveryError, match=r"^parameter kd_hip = 500.0 N·m·s/rad .* between 0 and 400 N·m·s/rad$"):
+        ModelParams(kd_hip=500.0)
+    with pytest.raises(PushRecoveryError) as exc:
+        ModelParams(S=2.0)
+    assert str(exc.value) == "parameter S = 2.0 is out of range: must be between 0 and 1"
+
+
 def test_toml_round_trip(tmp_path):
     p = dataclasses.replace(default_params(), T=0.42, a_PUSH=1.1)
     f = tmp_path / "p.toml"

@@ -135,6 +135,44 @@ def test_push_point_height_must_lie_on_the_body(character):
         resolve_push(PushConfig(force=50, duration=0.3, point_height=0.3), character)
 
 
+@pytest.mark.parametrize("body", ["foot_r", "shank_l", "pelvis", "head", "forearm_r"])
+def test_push_body_without_a_height_is_pushed_at_its_middle(character, body):
+    """No point height: the thorax keeps its pole height; any other body is pushed at the
+    middle of its height in the standing pose, a point on it."""
+    from pushrecovery.push.push import body_vertical_extent
+
+    push = resolve_push(PushConfig(force=50, duration=0.3, body=body), character)
+    d = character.new_data()
+    bid = character.body_id(body)
+    lo, hi = body_vertical_extent(character, bid, d)
+    z = (d.xpos[bid] + d.xmat[bid].reshape(3, 3) @ push.local_point)[2]
+    assert z == pytest.approx(0.5 * (lo + hi), abs=1e-9)
+
+
+def test_thorax_default_push_point_is_the_pole_height(character):
+    from pushrecovery.body.model import default_push_height
+
+    push = resolve_push(PushConfig(force=50, duration=0.3), character)
+    d = character.new_data()
+    z = (d.xpos[push.body] + d.xmat[push.body].reshape(3, 3) @ push.local_point)[2]
+    assert z == pytest.approx(default_push_height(character.body.height), abs=1e-9)
+
+
+def test_push_point_range_of_a_foot_has_no_negative_zero(character):
+    """The soles rest 0.1 mm into the floor: the foot's range reads 0.000, not -0.000."""
+    with pytest.raises(PushRecoveryError, match=r"outside the foot_r \(0\.000-0\.\d{3} m above") as exc:
+        resolve_push(PushConfig(force=50, duration=0.3, body="foot_r", point_height=0.5), character)
+    assert "-0.000" not in str(exc.value)
+
+
+@pytest.mark.parametrize("profile", ["rectangle", "triangle", "half-sine"])
+def test_an_exponent_with_another_profile_is_refused(profile):
+    with pytest.raises(PushRecoveryError, match=rf"push exponent 3.0 applies only to the power-sine.*'{profile}'"):
+        PushConfig(force=50, profile=profile, exponent=3.0)
+    assert PushConfig(force=50, profile=profile).exponent == 2.0  # the default stays accepted
+    assert PushConfig(force=50, profile="power-sine", exponent=3.0).exponent == 3.0
+
+
 def test_higher_push_point_tilts_the_trunk_more(character):
     """The offset moment (p - c) x F is applied: a push higher up pitches the body more."""
     pitch = []
@@ -169,7 +207,8 @@ def test_make_character_is_reusable_across_pushes():
 @pytest.mark.parametrize("kind", ["rectangle", "triangle", "half-sine", "power-sine"])
 def test_tick_forces_equal_the_interval_means(character, kind):
     """The simulation loop's precomputed per-tick forces are the per-interval means."""
-    push = resolve_push(PushConfig(force=90, duration=0.43, start=0.61, profile=kind, exponent=2.5), character)
+    exponent = 2.5 if kind == "power-sine" else 2.0  # only the power sine has an exponent
+    push = resolve_push(PushConfig(force=90, duration=0.43, start=0.61, profile=kind, exponent=exponent), character)
     t0 = np.arange(300) * 0.005
     expected = [push.mean_force(t, t + 0.005) for t in t0]
     np.testing.assert_allclose(push.mean_forces(t0, 0.005), expected, rtol=1e-12, atol=1e-12)

@@ -167,3 +167,51 @@ def test_a_sweep_csv_that_is_a_folder_is_a_one_line_error(tmp_path):
     (out / "sweep.csv").mkdir(parents=True)
     with pytest.raises(PushRecoveryError, match="sweep.csv is not a file"):
         run_sweep(SPEC, out, workers=1, progress=False)
+
+
+@pytest.mark.parametrize(
+    "column,value,message",
+    [
+        ("force_N", "75.0", r"row 2 \(force 75 N, duration 0.2 s, seed 0\) is not a cell of this sweep"),
+        ("force_N", "nan", r"row 2 \(force_N='nan', duration_s='0.2', seed='0'\) is not a sweep cell"),
+        ("seed", "x", r"row 2 \(force_N='60.0', duration_s='0.2', seed='x'\) is not a sweep cell"),
+    ],
+)
+def test_resuming_with_a_row_off_the_grid_is_a_one_line_error(tmp_path, column, value, message):
+    """A row that is not a cell of this sweep (edited, or from another sweep) would stay in
+    the CSV and the plot beside the sweep's own: resuming names the file and the row, and
+    leaves the file as it was."""
+    out = tmp_path / "map"
+    run_sweep(SPEC, out, workers=1, progress=False)
+    lines = (out / "sweep.csv").read_text().splitlines()
+    header = lines[0].split(",")
+    row = lines[2].split(",")
+    assert row[header.index("force_N")] == "60.0"  # row 2: the 60 N cell of the first duration
+    row[header.index(column)] = value
+    edited = "\n".join([*lines[:2], ",".join(row), *lines[3:]]) + "\n"
+    (out / "sweep.csv").write_text(edited)
+    with pytest.raises(PushRecoveryError, match=message) as exc:
+        run_sweep(SPEC, out, workers=1, progress=False)
+    assert "sweep.csv: row 2" in str(exc.value) and "does not belong to this sweep" in str(exc.value)
+    assert len(str(exc.value).splitlines()) == 1
+    assert (out / "sweep.csv").read_text() == edited
+
+
+def test_a_row_off_the_grid_is_an_error_on_the_command_line_too(tmp_path, capsys):
+    out = tmp_path / "cli"
+    argv = ["sweep", "--forces", "0,40", "--durations", "0.2", "--workers", "1", "--out", str(out), "--quiet"]
+    assert main(argv) == 0
+    path = out / "sweep.csv"
+    path.write_text(path.read_text().replace("\n40.0,", "\n75.0,"))
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "row 2 (force 75 N, duration 0.2 s, seed 0) is not a cell of this sweep" in err
+
+
+def test_a_sweep_row_with_an_unknown_outcome_is_named_when_plotted(tmp_path):
+    out = tmp_path / "map"
+    run_sweep(SPEC, out, workers=1, progress=False)
+    path = out / "sweep.csv"
+    path.write_text(path.read_text().replace(",stood,", ",wobbled,", 1))
+    with pytest.raises(PushRecoveryError, match=r"sweep.csv: row 1 is not a sweep result"):
+        plot_balance_map(path, out / "map.png")

@@ -74,6 +74,27 @@ def test_compare_trajectory_and_figure(tmp_path):
     assert spm is not None and spm["t"].shape == time.shape
     png = plot_trajectories(time, curves, measured, tmp_path / "t.png", spm, title=info["trial"])
     assert png.stat().st_size > 10_000
+    # the statistics are over the runs that did not fall
+    fell = np.array(info["run_fell"], bool)
+    assert fell.shape == (3,) and fell.sum() == info["outcomes"].get("fell", 0)
+    assert info["simulated_final_mean_m"] == pytest.approx(curves[~fell, -1].mean())
+
+
+def test_fallen_runs_are_drawn_apart_from_the_band(tmp_path):
+    """A run that fell is a dashed line of its own, not part of the mean ± s.d.; the SPM
+    clusters are labelled by their sign."""
+    time = np.linspace(0.0, 1.0, 201)
+    curves = np.array([0.30 * time, 0.32 * time, 0.31 * time, -0.9 * time])
+    spm = {
+        "clusters": [(10.0, 40.0, 0.01), (100.0, 150.0, 0.02)],
+        "cluster_signs": [1, -1],
+        "h0_rejected": True,
+        "alpha": 0.05,
+    }
+    png = plot_trajectories(
+        time, curves, 0.25 * time, tmp_path / "f.png", spm, title="t", fell=[False, False, False, True]
+    )
+    assert png.stat().st_size > 10_000
 
 
 def test_validate_cli_writes_the_trajectory_section(tmp_path):

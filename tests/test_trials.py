@@ -145,7 +145,11 @@ def test_wrong_delimiter(tmp_path):
         (2, {"PerturbationDuration": "0"}, ["row 2", "column 'PerturbationDuration'", "out of range"]),
         (1, {"height": "2.5"}, ["row 1", "column 'height'", "between 1.4 and 2.1 m"]),
         (1, {"mass": "250"}, ["row 1", "column 'mass'", "between 30 and 200 kg"]),
-        (1, {"mass": "35", "height": "2.0"}, ["row 1", "columns 'mass', 'height'", "body-mass index"]),
+        (
+            1,
+            {"mass": "35", "height": "2.0"},
+            ["row 1", "columns 'mass', 'height'", "body-mass index", "between 10 and 60 kg/m^2"],
+        ),
         (1, {"Impulse": "40"}, ["row 1", "column 'Impulse'", "1.333 x MaxForce x PerturbationDuration"]),
         (2, {"CrossoverIndex": "0"}, ["row 2", "column 'CrossoverIndex'", "contradicts StepIndex 2"]),
         (3, {"PushName": "PX135_1"}, ["row 3", "column 'PushName'", "'PX135_1'"]),

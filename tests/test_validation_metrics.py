@@ -167,6 +167,13 @@ def test_plots_write_valid_pngs(tmp_path):
     _valid_png(plot_confusion(cm, tmp_path / "cm.png"))
     _valid_png(plot_confusion(confusion([], []), tmp_path / "cm_empty.png"))
     _valid_png(plot_scatter([0.1, 0.2, 0.4], [0.15, 0.18, 0.5], tmp_path / "scatter.png", title="final CoM"))
+    _valid_png(
+        plot_scatter(
+            [0.1, 0.2, 0.4], [0.0, 0.18, 0.5], tmp_path / "apart.png", apart=[True, False, False], apart_label="x"
+        )
+    )
+    with pytest.raises(PushRecoveryError, match="one flag per pair"):
+        plot_scatter([0.1, 0.2], [0.1, 0.2], tmp_path / "bad.png", apart=[True])
     a, b = _groups(seed=3, bump=0.8)
     spm = spm_ttest2(a, b)
     _valid_png(plot_mean_sd(a, b, tmp_path / "mean_sd.png", labels=("measured", "simulated"), spm=spm))

@@ -24,7 +24,8 @@ from pushrecovery.control.standing import StandingController
 from pushrecovery.errors import PushRecoveryError, check_choice, check_instance, short_repr
 from pushrecovery.io.config_file import OutputConfig, check_keys, dataclass_from_mapping, read_toml
 from pushrecovery.params import ModelParams, default_params
-from pushrecovery.push.push import Push, PushConfig, resolve_push
+from pushrecovery.push.profile import PROFILES
+from pushrecovery.push.push import Push, PushConfig, exponent_error, resolve_push
 from pushrecovery.sim.config import SimConfig
 from pushrecovery.sim.recording import Recording
 from pushrecovery.sim.simulation import RunEvents, Simulation, run_shared
@@ -123,6 +124,7 @@ def load_scenario(
                 if a in given:
                     merged[name].pop(b, None)
         merged[name].update(given)
+    _check_exponent(merged["push"], (overrides or {}).get("push", {}), where_file)
     has_push = bool(merged["push"])
     objs = {
         name: dataclass_from_mapping(cls, merged[name], f"[{name}]{where_file}")
@@ -136,6 +138,18 @@ def load_scenario(
         objs["body"], objs.get("push"), objs["sim"], objs["physics"], controller, objs["params"], objs["variability"]
     )
     return scenario, objs["output"]
+
+
+def _check_exponent(push: dict[str, Any], cli: Mapping[str, Any], where_file: str) -> None:
+    """An exponent given (``--exponent``, or ``exponent`` in ``[push]``) with a profile
+    other than power-sine would be ignored: an error, even at the default value."""
+    profile = push.get("profile", PushConfig.profile)
+    if "exponent" not in push or profile == "power-sine" or profile not in PROFILES:
+        return  # an unknown profile is PushConfig's error
+    v = push["exponent"]
+    shown = f"{v:g}" if isinstance(v, int | float) and not isinstance(v, bool) else short_repr(v)
+    what = f"--exponent {shown}" if cli.get("exponent") is not None else f"exponent = {shown} in [push]{where_file}"
+    raise exponent_error(what, profile)
 
 
 @dataclass

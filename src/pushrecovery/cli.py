@@ -117,7 +117,9 @@ def _add_push_args(p: argparse.ArgumentParser) -> None:
     g.add_argument("--angle", type=_number, help="push direction [deg]: 90 from behind, 0/180 lateral")
     g.add_argument("--start", type=_number, help="push onset [s] (default 1.0)")
     g.add_argument("--profile", help="rectangle, triangle (default), half-sine, power-sine or file")
-    g.add_argument("--exponent", type=_number, help="p of the power-sine profile sin(pi u)^p (default 2)")
+    g.add_argument(
+        "--exponent", type=_number, help="p of the power-sine profile sin(pi u)^p (default 2; power-sine only)"
+    )
     g.add_argument("--force-file", dest="file", help="CSV force series (one value in N per sample)")
     g.add_argument("--sample-rate", type=_number, help="sample rate of --force-file [Hz] (default 200)")
     g.add_argument("--push-body", dest="body", help="body pushed (default thorax)")
@@ -125,7 +127,8 @@ def _add_push_args(p: argparse.ArgumentParser) -> None:
         "--push-height",
         dest="point_height",
         type=_number,
-        help="height of the point of application above the floor [m]",
+        help="height of the point of application above the floor [m] (default: 0.05 H above the thorax "
+        "centre; on another --push-body, the middle of its height)",
     )
 
 
@@ -254,7 +257,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--names",
         help="parameters to fit, comma-separated (default for the model stage: the stepping regressions "
         "T,a1,a2,b2,T_f, H_s, S, a_VEL, a_CoM, a_PUSH, the stance ankle's kp/kd, the capture margins and "
-        "crossover_speed; for the joint stage: the stance and swing leg gains)",
+        "crossover_speed; for the joint stage: the stance and swing leg gains, and it takes only kp_*/kd_* gains)",
     )
     c.add_argument("--params", help="base parameter set: " + PARAMS_HELP)
     c.add_argument("--angles", default="0,45,90,135,180", help="push directions to calibrate on [deg]")
@@ -484,7 +487,13 @@ def _holdout_split(trials, text: str, path) -> tuple[list, list]:
 
 def _cmd_calibrate(args) -> int:
 
-    from pushrecovery.calibration.cost import CostWeights, DaskEvaluator, JointStageWeights, LocalEvaluator
+    from pushrecovery.calibration.cost import (
+        JOINT_STAGE_PARAMS,
+        CostWeights,
+        DaskEvaluator,
+        JointStageWeights,
+        LocalEvaluator,
+    )
     from pushrecovery.calibration.optimize import calibrate, check_bounds
     from pushrecovery.data.scenario import trial_sim_config
     from pushrecovery.data.series import attach_series
@@ -506,6 +515,11 @@ def _cmd_calibrate(args) -> int:
         weights = _parse_weights(args.weights, weights)
     for n in names:
         check_choice("parameter", n, ModelParams.names())
+        if args.stage == "joint" and n not in JOINT_STAGE_PARAMS:
+            raise PushRecoveryError(
+                f"--stage joint cannot calibrate {n}: its cost (tracking error + effort) informs only the joint "
+                f"gains; allowed are {', '.join(JOINT_STAGE_PARAMS)}"
+            )
     angles = _angles_argument(args.angles)
     for v, what in ((args.particles, "--particles"), (args.iters, "--iters"), (args.max_trials, "--max-trials")):
         if v < 1:

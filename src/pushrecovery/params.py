@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pushrecovery.errors import PushRecoveryError, check_finite, check_real
+from pushrecovery.errors import PushRecoveryError, check_finite, check_range, check_real
 
 
 @dataclass(frozen=True)
@@ -30,6 +30,11 @@ class Bound:
     hi: float
     unit: str
     doc: str
+
+    @property
+    def message_unit(self) -> str:
+        """The unit for messages: ``unit``, or ``""`` for a dimensionless ("-") parameter."""
+        return "" if self.unit == "-" else self.unit
 
 
 _GAIN_JOINTS = ("waist", "hip", "knee", "ankle", "swing_hip", "swing_knee", "swing_ankle", "shoulder", "elbow")
@@ -85,10 +90,7 @@ class ModelParams:
         for f in dataclasses.fields(self):
             v = check_finite(f"parameter {f.name}", check_real(f"parameter {f.name}", getattr(self, f.name)))
             b = BOUNDS[f.name]
-            if not b.lo <= v <= b.hi:
-                raise PushRecoveryError(
-                    f"parameter {f.name} = {v!r} {b.unit} is out of range: must be between {b.lo:g} and {b.hi:g}"
-                )
+            check_range(f"parameter {f.name}", v, b.lo, b.hi, unit=b.message_unit)
 
     @staticmethod
     def names() -> tuple[str, ...]:

@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from pushrecovery.body.model import BodyConfig
-from pushrecovery.errors import PushRecoveryError, check_finite, check_range
+from pushrecovery.errors import PushRecoveryError, check_finite, check_range, short_repr
 from pushrecovery.params import ModelParams
 from pushrecovery.sim.variability import Variability, check_repeats
 
@@ -194,16 +194,40 @@ def _groups(spec: SweepSpec, cells: list[tuple[float, float, int]]) -> list[list
     return [g[j : j + GROUP_CELLS] for g in by_key.values() for j in range(0, len(g), GROUP_CELLS)]
 
 
-def _read_done(csv_path: Path) -> dict[tuple[float, float, int], dict]:
-    done = {}
+def _read_done(
+    csv_path: Path, cells: Iterable[tuple[float, float, int]] | None = None
+) -> dict[tuple[float, float, int], tuple[int, dict]]:
+    """The rows of ``csv_path`` (1-based data row, cells) by their (force, duration, seed).
+
+    A row whose cell cannot be read (a missing, non-numeric or non-finite force or
+    duration, a seed that is not an integer) or, with ``cells`` (the sweep's grid), is not
+    one of ``cells`` is an error naming the file and the row (1-based data row): the CSV
+    does not belong to this sweep, and resuming would keep its rows beside the sweep's.
+    """
+    done: dict[tuple[float, float, int], tuple[int, dict]] = {}
     if not csv_path.exists():
         return done
+    grid = None if cells is None else set(cells)
     with csv_path.open(newline="") as fh:
-        for row in csv.DictReader(fh):
+        for i, row in enumerate(csv.DictReader(fh), start=1):
             try:
-                done[(float(row["force_N"]), float(row["duration_s"]), int(row["seed"]))] = row
+                key = (float(row["force_N"]), float(row["duration_s"]), int(row["seed"]))
+                if not (math.isfinite(key[0]) and math.isfinite(key[1])):
+                    raise ValueError
             except (KeyError, TypeError, ValueError):
-                raise PushRecoveryError(f"{csv_path}: malformed row {row!r}; remove the file to start over") from None
+                cell = ", ".join(f"{k}={row.get(k)!r}" for k in COLUMNS[:3])
+                raise PushRecoveryError(
+                    f"{csv_path}: row {i} ({cell}) is not a sweep cell (force_N and duration_s finite numbers, "
+                    "seed an integer): the file does not belong to this sweep; remove the row, or the file to "
+                    "start over"
+                ) from None
+            if grid is not None and key not in grid:
+                raise PushRecoveryError(
+                    f"{csv_path}: row {i} (force {key[0]:g} N, duration {key[1]:g} s, seed {key[2]}) is not a cell "
+                    "of this sweep: the file does not belong to this sweep; remove the row, or use another --out "
+                    "folder"
+                )
+            done[key] = (i, row)
     return done
 
 
@@ -240,7 +264,7 @@ def run_sweep(spec: SweepSpec, out: Path, workers: int = 1, progress: bool = Tru
                 out.rmdir()  # nothing written: leave no empty folder behind
             raise
     _drop_torn_row(csv_path)
-    done = _read_done(csv_path)
+    done = _read_done(csv_path, spec.cells())
     todo = [c for c in spec.cells() if c not in done]
     new_file = not csv_path.exists() or csv_path.stat().st_size == 0
     bar = None
@@ -305,10 +329,20 @@ def _map(spec: SweepSpec, cells: list[tuple[float, float, int]], workers: int) -
 
 
 def read_sweep(csv_path: Path) -> list[dict]:
-    """Rows of a sweep CSV as dicts (numbers parsed)."""
+    """Rows of a sweep CSV as dicts (numbers parsed); a row that cannot be read is an
+    error naming the file and the row."""
     rows = []
-    for row in _read_done(csv_path).values():
-        rows.append({k: (float(v) if k not in ("outcome", "step_kinds") and v != "" else v) for k, v in row.items()})
+    for i, row in _read_done(csv_path).values():
+        try:
+            parsed = {k: (float(v) if k not in ("outcome", "step_kinds") and v != "" else v) for k, v in row.items()}
+            if parsed["outcome"] not in OUTCOME_COLORS:
+                raise ValueError
+        except (KeyError, TypeError, ValueError):
+            raise PushRecoveryError(
+                f"{csv_path}: row {i} is not a sweep result (numbers, and an outcome of "
+                f"{', '.join(OUTCOME_COLORS)}): {short_repr(row)}; remove the row, or the file to start over"
+            ) from None
+        rows.append(parsed)
     return rows
 
 
@@ -400,8 +434,10 @@ def _plot_probability_map(probs: dict, forces: list, durs: list, png: Path, titl
     """Colour: the probability that a push is not stood (a step or a fall); text: the
     percentages of runs that stepped and recovered / fell."""
     import matplotlib.pyplot as plt
+    from matplotlib.patches import Rectangle
 
     moved = np.full((len(durs), len(forces)), np.nan)
+    any_fall = False
     size = (max(6.5, 1.6 + 0.6 * len(forces)), max(3.4, 1.2 + 0.45 * len(durs)))
     fig, ax = plt.subplots(figsize=size, constrained_layout=True)
     for (f, d), p in probs.items():
@@ -409,7 +445,10 @@ def _plot_probability_map(probs: dict, forces: list, durs: list, png: Path, titl
         fell = p["fell"] + p["diverged"]
         moved[i, j] = p["stepped"] + fell
         colour = "white" if moved[i, j] > 0.6 else "black"
-        ax.text(j, i, f"{100 * p['stepped']:.0f}/{100 * fell:.0f}", ha="center", va="center", fontsize=6, color=colour)
+        ax.text(j, i, f"{100 * p['stepped']:.0f}/{100 * fell:.0f}", ha="center", va="center", fontsize=7, color=colour)
+        if fell > 0:  # a cell where some run fell: outlined, whatever its colour
+            ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1.0, 1.0, fill=False, ec="black", lw=1.5))
+            any_fall = True
     im = ax.imshow(moved, origin="lower", cmap="YlOrRd", vmin=0.0, vmax=1.0, aspect="auto")
     fig.colorbar(im, ax=ax, label="probability of a step or a fall")
     ax.set_xticks(range(len(forces)), [f"{f:g}" for f in forces], rotation=90, fontsize=8)
@@ -417,5 +456,6 @@ def _plot_probability_map(probs: dict, forces: list, durs: list, png: Path, titl
     ax.set_xlabel("peak push force [N]")
     ax.set_ylabel("push duration [s]")
     n = int(max(p["n"] for p in probs.values()))
-    ax.set_title(f"{title}\n% of {n} runs per cell that stepped and recovered / fell", fontsize=9)
+    outlined = "; outlined: some runs fell" if any_fall else ""
+    ax.set_title(f"{title}\n% of {n} runs per cell that stepped and recovered / fell{outlined}", fontsize=9)
     _save_figure(fig, png)

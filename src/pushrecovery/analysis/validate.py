@@ -404,6 +404,11 @@ def summarize(results: list[dict], params: ModelParams) -> dict:
         float(np.mean([r["measured_step_type"] == r["simulated_step_type"] for r in both])) if both else math.nan
     )
     out["crossover_agreement_n"] = len(both)
+    # of those trials, how many began with a crossover: people (CrossoverIndex 1), simulation
+    out["crossover_counts"] = {
+        "measured": sum(r["measured_step_type"] == "crossover" for r in both),
+        "simulated": sum(r["simulated_step_type"] == "crossover" for r in both),
+    }
     # trials with a measured CoM/force series: the velocity-trajectory and onset errors
     out["series_trials"] = [
         {
@@ -473,12 +478,16 @@ def _write_validation(out: Path, results, summary, rejected, trajectory) -> None
             [r["simulated_displacement_m"] for r in st],
             out / "displacement.png",
             title="final CoM displacement, trials where the person stepped",
+            apart=[not r["simulated_step"] for r in st],
+            apart_label="the simulation did not step",
         )
     if trajectory is not None:
         from pushrecovery.validation.trajectories import plot_trajectories
 
         info, time, curves, measured, spm = trajectory
-        plot_trajectories(time, curves, measured, out / "trajectory.png", spm, title=info["trial"])
+        plot_trajectories(
+            time, curves, measured, out / "trajectory.png", spm, title=info["trial"], fell=info.get("run_fell")
+        )
     _report(out, summary, rejected)
 
 
@@ -559,14 +568,14 @@ def _report(out: Path, s: dict, rejected) -> None:
         "",
         "## By push direction",
         "",
-        "| angle | n | sensitivity | precision | accuracy | Brier | disp. MAE [m] | disp. r | peak-speed MAE [m/s] | before-step peak-speed MAE [m/s] |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| angle | n | sensitivity | precision | accuracy | Brier | disp. n (person stepped) | disp. MAE [m] | disp. r | peak-speed MAE [m/s] | before-step peak-speed MAE [m/s] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for a, v in s["by_angle"].items():
         lines.append(
             f"| {a} | {v['n_trials']} | {_fmt(v['step_trigger']['sensitivity'])} | {_fmt(v['step_trigger']['precision'])}"
             f" | {_fmt(v['step_trigger']['accuracy'])} | {_fmt(v['step_trigger']['brier'])}"
-            f" | {_fmt(v['final_displacement']['mae_m'])} | "
+            f" | {v['final_displacement'].get('n', 'n/a')} | {_fmt(v['final_displacement']['mae_m'])} | "
             f"{_fmt(v['final_displacement']['corr'])} | {_fmt(v['peak_speed']['mae_m_s'])} |"
             f" {_fmt(v['peak_speed_before_step']['mae_m_s'])} |"
         )
@@ -582,9 +591,14 @@ def _report(out: Path, s: dict, rejected) -> None:
     lines += [f"- {k}: {_fmt(v)}" for k, v in s["torque_within_limits"].items()]
     lines += ["", "Limit surfaces T(θ, ω) with every 10th simulated tick (green under, red over):", ""]
     lines += [f"![{k}](torque_{k}.png)" for k in s["torque_within_limits"] if (out / f"torque_{k}.png").exists()]
+    xo = s.get("crossover_counts", {})
     lines += [
         "",
-        f"Step type agreement (both stepped, n = {s['crossover_agreement_n']}): {_fmt(s['crossover_agreement'])}",
+        "## Step type: side step or crossover (trials where person and simulation stepped)",
+        "",
+        f"Agreement of the first step's type (`crossover_agreement`): {_fmt(s['crossover_agreement'])} over "
+        f"{s['crossover_agreement_n']} trials; of them the people began {xo.get('measured', 'n/a')} with a crossover "
+        f"and the simulation {xo.get('simulated', 'n/a')}.",
         "",
     ]
     tr = s.get("com_trajectory")
@@ -599,7 +613,13 @@ def _report(out: Path, s: dict, rejected) -> None:
         where = (
             ""
             if not spm or not spm["clusters"]
-            else " over " + ", ".join(f"{a / CAPTURE_RATE:.2f}-{b / CAPTURE_RATE:.2f} s" for a, b, _ in spm["clusters"])
+            else " over "
+            + ", ".join(
+                f"{a / CAPTURE_RATE:.2f}-{b / CAPTURE_RATE:.2f} s (simulated {'above' if sign > 0 else 'below'})"
+                for (a, b, _), sign in zip(
+                    spm["clusters"], spm.get("cluster_signs", [1] * len(spm["clusters"])), strict=True
+                )
+            )
         )
         lines += [
             "",
@@ -607,7 +627,9 @@ def _report(out: Path, s: dict, rejected) -> None:
             "",
             f"{tr['trial']} ({tr['body']['height_m']:g} m, {tr['body']['mass_kg']:g} kg), pushed with the measured force "
             f"series; {tr['runs']} runs with a varied push (s.d.: direction {tr['spread_sd']['angle_deg']:g} deg, height "
-            f"{tr['spread_sd']['height_m']:g} m, force {tr['spread_sd']['force_scale']:g}), outcomes {tr['outcomes']}. "
+            f"{tr['spread_sd']['height_m']:g} m, force {tr['spread_sd']['force_scale']:g}): "
+            + ", ".join(f"{v} {k}" for k, v in tr["outcomes"].items())
+            + ". Mean, s.d. and the SPM test are over the runs that did not fall. "
             f"Displacement after {tr['window_s']:.2f} s: measured {tr['measured_final_m']:.3f} m, simulated "
             f"{tr['simulated_final_mean_m']:.3f} ± {tr['simulated_final_sd_m']:.3f} m; RMS difference of the mean "
             f"{tr['rms_difference_m']:.3f} m. SPM{{t}} one-sample test against the measured curve: {verdict}{where}.",

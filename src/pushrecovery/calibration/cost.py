@@ -67,6 +67,11 @@ from pushrecovery.params import ModelParams, bounds_of
 
 FAILED_OUTCOMES = ("fell", "diverged")
 
+#: What the joint stage may calibrate: the PD gains. Its cost (tracking error + effort,
+#: eqs. 13-15) compares with no measurement, so it cannot inform a model parameter such
+#: as T or a_VEL (it would only drive them to whatever steps and pushes least).
+JOINT_STAGE_PARAMS = tuple(n for n in ModelParams.names() if n.startswith(("kp_", "kd_")))
+
 
 def _check_non_negative(weights, what: str) -> None:
     """Every field of a weights dataclass must be a finite number >= 0."""
@@ -438,6 +443,7 @@ def particle_costs(
 
 __all__ = [
     "CostWeights",
+    "JOINT_STAGE_PARAMS",
     "JointStageWeights",
     "joint_stage_error",
     "DaskEvaluator",

@@ -181,8 +181,9 @@ def check_bounds(names: tuple[str, ...], bounds) -> tuple[np.ndarray, np.ndarray
     lo, hi = (np.array(b, float).reshape(len(names)) for b in bounds)
     for n, a, b, ga, gb in zip(names, lo, hi, glo, ghi, strict=True):
         if not (math.isfinite(a) and math.isfinite(b) and ga <= a < b <= gb):
+            u = f" {BOUNDS[n].message_unit}" if BOUNDS[n].message_unit else ""
             raise PushRecoveryError(
-                f"calibrate: bounds of {n} [{a:g}, {b:g}] must be increasing and within [{ga:g}, {gb:g}]"
+                f"calibrate: bounds of {n} [{a:g}, {b:g}]{u} must be increasing and within [{ga:g}, {gb:g}]{u}"
             )
     return lo, hi
 

@@ -230,7 +230,7 @@ def _parse_row(cells: dict[str, str], row: int) -> Trial:
     if not A.BMI_RANGE[0] <= bmi <= A.BMI_RANGE[1]:
         raise _RowError(
             f"columns 'mass', 'height': {mass:g} kg at {height:g} m gives a body-mass index of {bmi:.1f} kg/m^2: "
-            f"must be between {A.BMI_RANGE[0]:g} and {A.BMI_RANGE[1]:g}"
+            f"must be between {A.BMI_RANGE[0]:g} and {A.BMI_RANGE[1]:g} kg/m^2"
         )
     stepped = _choice(cells, "StepIndex", (0.0, 2.0)) == 2.0
     peak = _in_range(cells, "MaxForce", 0.0, MAX_FORCE_N, "N", lo_open=True)

@@ -24,6 +24,8 @@ from pushrecovery.push.profile import PROFILES, ForceSeries, Profile, standard_p
 MAX_FORCE = 5000.0
 #: push duration [s] of the analytic profiles when none is given
 DEFAULT_DURATION = 0.4
+#: exponent p of the power-sine profile when none is given
+DEFAULT_EXPONENT = 2.0
 
 
 @dataclass(frozen=True)
@@ -46,8 +48,10 @@ class PushConfig:
         sample_rate: the file's sample rate [Hz].
         body: body pushed.
         point_height: height of the point of application above the floor, standing
-            pose [m]; ``None``: 0.05 H above the thorax centre (the experiment's pole).
-        exponent: p of the power-sine profile sin(pi u)^p [-].
+            pose [m]; ``None``: on the thorax 0.05 H above its centre (the experiment's
+            pole), on another body the middle of its height in the standing pose.
+        exponent: p of the power-sine profile sin(pi u)^p [-]; with another profile it
+            must keep its default (an exponent it would ignore is an error).
     """
 
     force: float | None = None
@@ -60,7 +64,7 @@ class PushConfig:
     sample_rate: float = 200.0
     body: str = "thorax"
     point_height: float | None = None
-    exponent: float = 2.0
+    exponent: float = DEFAULT_EXPONENT
 
     def __post_init__(self) -> None:
         check_choice("profile", self.profile, PROFILES)
@@ -90,6 +94,16 @@ class PushConfig:
         if self.point_height is not None:
             check_range("push point height", self.point_height, 0.0, None, unit="m", lo_open=True)
         check_range("power-sine exponent", self.exponent, 0.05, 100.0)
+        if self.profile != "power-sine" and self.exponent != DEFAULT_EXPONENT:
+            raise exponent_error(f"push exponent {self.exponent!r}", self.profile)
+
+
+def exponent_error(what: str, profile: str) -> PushRecoveryError:
+    """The error for an exponent (``what``: how it was given) with a profile that has none."""
+    return PushRecoveryError(
+        f"{what} applies only to the power-sine profile, but the profile is {profile!r}: "
+        "use profile 'power-sine' (--profile power-sine) or leave the exponent out"
+    )
 
 
 @dataclass(frozen=True)
@@ -188,12 +202,11 @@ def resolve_push(cfg: PushConfig, character, series: ForceSeries | None = None, 
     bid = character.body_id(cfg.body)
     d = character.new_data()
     lo, hi = body_vertical_extent(character, bid, d)
-    from pushrecovery.body.model import default_push_height
-
-    z = cfg.point_height if cfg.point_height is not None else default_push_height(character.body.height)
+    z = cfg.point_height if cfg.point_height is not None else default_point_height(character, cfg.body, lo, hi)
     if not lo <= z <= hi:
         raise PushRecoveryError(
-            f"push point height {z:g} m is outside the {cfg.body} ({lo:.3f}-{hi:.3f} m above the floor when standing)"
+            f"push point height {z:g} m is outside the {cfg.body} "
+            f"({_metres(lo)}-{_metres(hi)} m above the floor when standing)"
         )
     world = np.array([d.xpos[bid][0], d.xpos[bid][1], z])
     local = d.xmat[bid].reshape(3, 3).T @ (world - d.xpos[bid])
@@ -207,6 +220,22 @@ def resolve_push(cfg: PushConfig, character, series: ForceSeries | None = None, 
         local,
         float(cfg.angle),
     )
+
+
+def default_point_height(character, body: str, lo: float, hi: float) -> float:
+    """Push point height [m] when none is given: on the thorax 0.05 H above its centre
+    (the experiment's pole), on another body the middle of its vertical extent
+    ``lo``-``hi`` in the standing pose (a point on that body)."""
+    from pushrecovery.body import names
+    from pushrecovery.body.model import default_push_height
+
+    return default_push_height(character.body.height) if body == names.PUSH_BODY else 0.5 * (lo + hi)
+
+
+def _metres(z: float) -> str:
+    """``z`` [m] to the millimetre for messages, without a '-0.000' (the soles rest
+    0.1 mm into the floor)."""
+    return f"{round(z, 3) + 0.0:.3f}"
 
 
 def body_vertical_extent(character, body: int, data) -> tuple[float, float]:

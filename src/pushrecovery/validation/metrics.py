@@ -229,12 +229,22 @@ def plot_scatter(
     xlabel: str = "measured [m]",
     ylabel: str = "simulated [m]",
     title: str | None = None,
+    unit: str = "m",
+    apart=None,
+    apart_label: str = "",
 ) -> Path:
-    """Simulated against measured values with the identity line and MAE/RMSE/r; PNG path."""
+    """Simulated against measured values with the identity line and MAE/RMSE/r (in
+    ``unit``); PNG path. ``apart``: optional bool per pair, drawn as open markers with
+    ``apart_label`` in the legend (still counted in the statistics)."""
     x, y = _paired(measured, simulated)
     e = displacement_errors(x, y)
     fig, ax = new_figure((4.8, 4.8))
-    ax.scatter(x, y, s=14, c="tab:red", alpha=0.8)
+    sel = np.zeros(x.shape, bool) if apart is None else np.asarray(apart, bool)
+    if sel.shape != x.shape:
+        raise PushRecoveryError(f"apart must hold one flag per pair ({x.size}), got {sel.size}")
+    ax.scatter(x[~sel], y[~sel], s=14, c="tab:red", alpha=0.8)
+    if sel.any():
+        ax.scatter(x[sel], y[sel], s=18, facecolors="none", edgecolors="tab:red", alpha=0.9, label=apart_label or None)
     both = np.concatenate([x, y])
     lo, hi = (float(both.min()), float(both.max())) if both.size else (0.0, 1.0)
     pad = 0.05 * (hi - lo) if hi > lo else 0.5
@@ -245,7 +255,8 @@ def plot_scatter(
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.legend(loc="upper left", fontsize=8)
-    stats = f"MAE {_fmt(e['mae_m'])}, RMSE {_fmt(e['rmse_m'])}, r {_fmt(e['corr'])}, n {e['n']}"
+    u = f" {unit}" if unit else ""
+    stats = f"MAE {_fmt(e['mae_m'])}{u}, RMSE {_fmt(e['rmse_m'])}{u}, r {_fmt(e['corr'])}, n {e['n']}"
     ax.set_title(f"{title}\n{stats}" if title else stats, fontsize=9)
     ax.grid(alpha=0.3)
     path = Path(png)

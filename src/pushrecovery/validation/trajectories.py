@@ -132,21 +132,37 @@ def spm_one_sample(curves: np.ndarray, datum: np.ndarray, alpha: float = 0.05) -
     return spm_result(spm1d.stats.ttest(Y, y0).inference(alpha, two_tailed=True), alpha)
 
 
-def plot_trajectories(time, curves, measured_curve, png, spm: dict | None = None, title: str = "") -> Path:
-    """Simulated mean ± s.d. band (red) with the measured curve (blue), SPM clusters
-    shaded (paper Figs. 11-12 on one trial)."""
+def plot_trajectories(time, curves, measured_curve, png, spm: dict | None = None, title: str = "", fell=None) -> Path:
+    """Simulated mean ± s.d. band (red) of the runs that did not fall, those that fell as
+    thin dashed lines (``fell``: one bool per run; None: none fell), the measured curve
+    (blue), and the SPM clusters shaded by sign (paper Figs. 11-12 on one trial)."""
     curves = np.atleast_2d(curves)
+    fell = np.zeros(curves.shape[0], bool) if fell is None else np.asarray(fell, bool)
+    kept = curves[~fell]
     fig, ax = new_figure((7.0, 4.2))
-    mean = curves.mean(axis=0)
-    sd = curves.std(axis=0, ddof=1) if curves.shape[0] > 1 else np.zeros_like(mean)
-    ax.fill_between(time, mean - sd, mean + sd, color="tab:red", alpha=0.25, lw=0)
-    ax.plot(time, mean, color="tab:red", lw=2, label=f"simulated mean ± s.d. (n = {curves.shape[0]})")
+    if kept.shape[0]:
+        mean = kept.mean(axis=0)
+        sd = kept.std(axis=0, ddof=1) if kept.shape[0] > 1 else np.zeros_like(mean)
+        ax.fill_between(time, mean - sd, mean + sd, color="tab:red", alpha=0.25, lw=0)
+        label = f"simulated mean ± s.d. (n = {kept.shape[0]}{' that did not fall' if fell.any() else ''})"
+        ax.plot(time, mean, color="tab:red", lw=2, label=label)
+    for i, c in enumerate(curves[fell]):
+        ax.plot(
+            time, c, color="tab:red", lw=0.8, ls="--", alpha=0.7, label=f"fell ({int(fell.sum())})" if i == 0 else None
+        )
     ax.plot(time, measured_curve, color="tab:blue", lw=2, label="measured")
     heading = title
     if spm is not None:
         dt = time[1] - time[0] if len(time) > 1 else 0.0
-        for i, (a, b, _p) in enumerate(spm["clusters"]):
-            ax.axvspan(a * dt, b * dt, color="0.5", alpha=0.25, lw=0, label="SPM cluster" if i == 0 else None)
+        signs = spm.get("cluster_signs", [0] * len(spm["clusters"]))
+        shown = set()
+        for (a, b, _p), sign in zip(spm["clusters"], signs, strict=True):
+            kind = "SPM cluster: simulated above measured" if sign > 0 else "SPM cluster: simulated below measured"
+            if sign == 0:
+                kind = "SPM cluster"
+            colour = {1: "tab:orange", -1: "tab:purple"}.get(sign, "0.5")
+            ax.axvspan(a * dt, b * dt, color=colour, alpha=0.15, lw=0, label=None if kind in shown else kind)
+            shown.add(kind)
         verdict = "differ (H0 rejected)" if spm["h0_rejected"] else "no difference found (H0 not rejected)"
         heading = f"{heading}\nSPM{{t}} one-sample, α = {spm['alpha']:g}: {verdict}"
     ax.set_xlabel("time from push onset [s]")
@@ -160,23 +176,27 @@ def plot_trajectories(time, curves, measured_curve, png, spm: dict | None = None
 
 
 def compare_trajectory(data_dir, trials: list[Trial], params=None, n: int = 20, seed: int = 0, window: float = 3.0):
-    """Everything above for ``data_dir``: (summary dict, time, curves, measured curve on
-    the same grid). The summary holds the trial, the runs' outcomes, the RMS and final
-    differences of the mean from the measured curve [m] and the SPM result (without its
-    t curve)."""
+    """Everything above for ``data_dir``: (summary dict, time, curves of every run,
+    measured curve on the same grid, SPM result). The summary holds the trial, the runs'
+    outcomes (``run_fell``: one bool per run), the RMS and final differences of the mean
+    from the measured curve [m] and the SPM result (without its t curve); the mean, s.d.
+    and SPM test are over the runs that did not fall (a fall is not a recovery to
+    compare with a person's; ``fell`` counts them)."""
     m = measured_trajectory(data_dir)
     if m.time[-1] < window:
         window = float(m.time[-1])
     trial = identify_trial(trials, m)
     time, curves, outcomes = simulated_trajectories(trial, m, params, n=n, seed=seed, window=window)
     measured_curve = np.interp(time, m.time, m.displacement)
+    fell = np.array([o == "fell" for o in outcomes], bool)
+    kept = curves[~fell]
     spm = None
-    if n >= 2 and np.ptp(curves[:, 1:], axis=0).min() > 0:
+    if kept.shape[0] >= 2 and np.ptp(kept[:, 1:], axis=0).min() > 0:
         # from the second sample: at the onset every curve is 0 by construction (no variance)
-        spm = spm_one_sample(curves[:, 1:], measured_curve[1:])
+        spm = spm_one_sample(kept[:, 1:], measured_curve[1:])
         spm["clusters"] = [(a + 1.0, b + 1.0, p) for a, b, p in spm["clusters"]]
         spm["t"] = np.concatenate([[0.0], spm["t"]])
-    mean = curves.mean(axis=0)
+    mean = kept.mean(axis=0) if kept.shape[0] else np.full(time.shape, np.nan)
     summary = {
         "trial": f"{trial.subject} {trial.push_name}",
         "body": {"height_m": trial.height, "mass_kg": trial.mass},
@@ -185,9 +205,11 @@ def compare_trajectory(data_dir, trials: list[Trial], params=None, n: int = 20, 
         "spread_sd": dict(SPREAD),
         "window_s": window,
         "outcomes": {k: outcomes.count(k) for k in sorted(set(outcomes))},
+        "run_fell": fell.tolist(),
+        "statistics_over": "runs that did not fall",
         "measured_final_m": float(measured_curve[-1]),
         "simulated_final_mean_m": float(mean[-1]),
-        "simulated_final_sd_m": float(curves[:, -1].std(ddof=1)) if n > 1 else 0.0,
+        "simulated_final_sd_m": float(kept[:, -1].std(ddof=1)) if kept.shape[0] > 1 else 0.0,
         "rms_difference_m": float(math.sqrt(np.mean((mean - measured_curve) ** 2))),
         "spm": None if spm is None else {k: v for k, v in spm.items() if k != "t"},
     }

@@ -24,13 +24,15 @@ def plot_run(result, path: Path) -> None:
     ttb = rec.extras.get("ttbos_s")
     n_panels = 4 if ttb is not None else 3
     fig, axes = plt.subplots(n_panels, 1, figsize=(8, 2.6 * n_panels), sharex=True, constrained_layout=True)
-    x0 = rec.com[0]
+    # displacement from where the body stood at the push onset, as in the summary
+    k0 = int(np.searchsorted(t, push.start - 1e-12)) if push is not None else 0
+    x0 = rec.com[min(k0, rec.n - 1)]
     ax = axes[0]
     ax.plot(t, rec.com[:, 0] - x0[0], label="x (right)")
     ax.plot(t, rec.com[:, 1] - x0[1], label="y (forward)")
     ax.plot(t, rec.xcom[:, 0] - x0[0], ls="--", color="tab:blue", alpha=0.6, label="XCoM x")
     ax.plot(t, rec.xcom[:, 1] - x0[1], ls="--", color="tab:orange", alpha=0.6, label="XCoM y")
-    ax.set_ylabel("CoM displacement [m]")
+    ax.set_ylabel("CoM displacement\nfrom push onset [m]" if push is not None else "CoM displacement [m]")
     ax.legend(loc="best", fontsize=8)
     ax = axes[1]
     ax.plot(t, rec.com_vel[:, 0], label="x")
@@ -44,8 +46,13 @@ def plot_run(result, path: Path) -> None:
     if ttb is not None:
         ax = axes[3]
         threshold = result.scenario.params.T
-        ax.plot(t, np.clip(ttb, -1.0, 3.0), color="tab:purple", label="TtBoS (clipped to [-1, 3] s)")
-        ax.axhline(threshold, color="k", ls="--", lw=1, label=f"threshold T = {threshold:g} s")
+        ax.plot(
+            t,
+            np.clip(ttb, -1.0, 3.0),
+            color="tab:purple",
+            label="TtBoS (< 0: CoM outside the support; clipped to [-1, 3] s)",
+        )
+        ax.axhline(threshold, color="k", ls="--", lw=1, label=f"threshold T = {threshold:.2f} s")
         for st in result.summary.get("steps", []):
             ax.axvspan(st["liftoff_s"], st["touchdown_s"], color="tab:blue", alpha=0.15, lw=0)
             ax.text(st["liftoff_s"], 2.8, f"{st['foot'][0].upper()} {st.get('kind', '')}", fontsize=7, va="top")
@@ -60,7 +67,10 @@ def plot_run(result, path: Path) -> None:
     b = result.scenario.body
     title = f"H = {b.height:.2f} m, m = {b.mass:.0f} kg — outcome: {s['outcome']}"
     if push is not None:
-        title += f" — push {push.peak:.0f} N peak, {push.duration:.2f} s, {push.angle:.0f}°, J = {push.impulse:.1f} N·s"
+        gain = result.scenario.params.a_PUSH
+        title += f"\npush {push.peak:.0f} N peak, {push.duration:.2f} s, {push.angle:.0f}°, J = {push.impulse:.1f} N·s"
+        if gain != 1.0:
+            title += f" (a_PUSH = {gain:.3g} × the requested {push.peak / gain:.0f} N)"
     fig.suptitle(title, fontsize=10)
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -7,12 +7,14 @@ pointing at its point of application, its length proportional to the force.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
 from pushrecovery.errors import PushRecoveryError
+from pushrecovery.push.push import direction_vector
 
 
 def frame_times(duration: float, fps: float) -> np.ndarray:
@@ -62,7 +64,7 @@ def render_frames(
         cam.type = mujoco.mjtCamera.mjCAMERA_FREE
         H = character.body.height
         cam.distance = 1.9 * H
-        cam.azimuth = 235.0  # from the front-right (the character faces +y)
+        cam.azimuth = camera_azimuth(None if push is None else push.angle)
         cam.elevation = -10.0
         times = frame_times(rec.time[-1], fps)
         dt = rec.dt or 1.0
@@ -93,6 +95,22 @@ def render_frames(
             yield renderer.render()
     finally:
         renderer.close()
+
+
+def camera_azimuth(push_angle: float | None) -> float:
+    """The free camera's azimuth [deg] for a push from ``push_angle`` (None: no push).
+
+    The camera looks across the push, 20 deg off square toward the character's front
+    (it faces +y), so that the push arrow and the steps along it are seen side-on; a push
+    from behind is filmed from the front-right. Without a push: from the front-right
+    (235 deg). MuJoCo's azimuth a looks along (cos a, sin a); the push drives the body
+    along the direction of :func:`~pushrecovery.push.push.direction_vector`.
+    """
+    if push_angle is None:
+        return 235.0
+    phi = math.degrees(math.atan2(*direction_vector(push_angle)[1::-1]))  # the push's heading
+    # of the two views across the push, the one from in front of the body (sin a < 0)
+    return min((phi + 110.0, phi - 110.0), key=lambda a: math.sin(math.radians(a))) % 360.0
 
 
 def _line(scene, a, b, width: float, rgba) -> None:
@@ -143,15 +161,15 @@ def balance_overlay(character, rec):
         if pts:
             hull = convex_hull(np.concatenate(pts))
             for a, b in zip(hull, np.roll(hull, -1, axis=0), strict=True):
-                _line(scene, [a[0], a[1], z], [b[0], b[1], z], 0.006, (0.1, 0.8, 0.2, 1.0))
-        _dot(scene, [rec.com[k, 0], rec.com[k, 1], z], 0.02, (1.0, 1.0, 1.0, 1.0))
-        _dot(scene, [rec.xcom[k, 0], rec.xcom[k, 1], z], 0.02, (1.0, 0.55, 0.0, 1.0))
+                _line(scene, [a[0], a[1], z], [b[0], b[1], z], 0.012, (0.1, 0.8, 0.2, 1.0))
+        _dot(scene, [rec.com[k, 0], rec.com[k, 1], z], 0.035, (1.0, 1.0, 1.0, 1.0))
+        _dot(scene, [rec.xcom[k, 0], rec.xcom[k, 1], z], 0.035, (1.0, 0.55, 0.0, 1.0))
         _line(
-            scene, [rec.com[k, 0], rec.com[k, 1], z], [rec.xcom[k, 0], rec.xcom[k, 1], z], 0.004, (1.0, 0.55, 0.0, 1.0)
+            scene, [rec.com[k, 0], rec.com[k, 1], z], [rec.xcom[k, 0], rec.xcom[k, 1], z], 0.008, (1.0, 0.55, 0.0, 1.0)
         )
         tx = ex["step_target_x_m"][k] if "step_target_x_m" in ex else np.nan
         if np.isfinite(tx):
-            _dot(scene, [tx, ex["step_target_y_m"][k], z], 0.03, (0.2, 0.4, 1.0, 0.8))
+            _dot(scene, [tx, ex["step_target_y_m"][k], z], 0.045, (0.2, 0.4, 1.0, 0.8))
             # the swing path from here on: the recorded desired swing positions
             j = k
             while j < rec.n and np.isfinite(ex["swing_x_m"][j]) and j < k + 200:
@@ -159,7 +177,7 @@ def balance_overlay(character, rec):
                     _dot(
                         scene,
                         [ex["swing_x_m"][j], ex["swing_y_m"][j], max(ex["swing_z_m"][j], 0.0) + z],
-                        0.008,
+                        0.014,
                         (0.2, 0.4, 1.0, 0.9),
                     )
                 j += 1
