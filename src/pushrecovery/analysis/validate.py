@@ -589,7 +589,7 @@ def _report(out: Path, s: dict, rejected) -> None:
     ]
     lines += ["", "## Lower-limb torques within the Anderson (2007) limits (fraction of ticks)", ""]
     lines += [f"- {k}: {_fmt(v)}" for k, v in s["torque_within_limits"].items()]
-    lines += ["", "Limit surfaces T(θ, ω) with every 10th simulated tick (green under, red over):", ""]
+    lines += ["", "Limit surfaces T(θ, ω) with every 10th simulated tick (white under, red over):", ""]
     lines += [f"![{k}](torque_{k}.png)" for k in s["torque_within_limits"] if (out / f"torque_{k}.png").exists()]
     xo = s.get("crossover_counts", {})
     lines += [

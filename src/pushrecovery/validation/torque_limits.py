@@ -412,12 +412,21 @@ def plot_torque_surface(
             if mag.shape != th_s.shape:
                 raise PushRecoveryError(f"torque has {mag.size} values, theta {th_s.size}")
             ok = mag <= anderson_limit(torque_name, th_s, w_s, mass, height)
-            ax.scatter(w_s[ok], th_s[ok], s=6, c="tab:green", label=f"under T ({ok.sum()})")
-            ax.scatter(w_s[~ok], th_s[~ok], s=6, c="tab:red", label=f"over T ({(~ok).sum()})")
-        ax.legend(loc="upper right", fontsize=8)
-    ax.axvline(0.0, color="w", lw=0.8, ls="--")
+            # white and red, black-edged: apart from each other and from the colour map
+            # (and for red-green colour blindness)
+            ax.scatter(w_s[ok], th_s[ok], s=8, c="white", edgecolors="k", linewidths=0.3, label=f"under T ({ok.sum()})")
+            ax.scatter(
+                w_s[~ok], th_s[~ok], s=8, c="tab:red", edgecolors="k", linewidths=0.3, label=f"over T ({(~ok).sum()})"
+            )
+    ax.axvline(0.0, color="w", lw=0.8, ls="--", label="ω = 0")
+    from matplotlib.lines import Line2D
+
+    handles, _ = ax.get_legend_handles_labels()
+    handles.append(Line2D([], [], color="w", lw=0.5, label="contours of T"))
+    leg = ax.legend(handles=handles, loc="upper right", fontsize=8, facecolor="0.85")
+    leg.get_frame().set_alpha(0.9)
     ax.set_xlabel("ω [rad/s]  (> 0 concentric)")
-    ax.set_ylabel("θ [rad]  (Anderson et al. 2007)")
+    ax.set_ylabel("joint angle θ [rad]  (Anderson et al. 2007 convention)")
     ax.set_xlim(w_lo, w_hi)
     ax.set_ylim(th_lo, th_hi)
     ax.set_title(title or f"{torque_name.replace('_', ' ')}: m = {mass:g} kg, h = {height:g} m")
