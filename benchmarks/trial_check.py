@@ -10,7 +10,8 @@ parameters (or ``--params FILE``) overridden by ``NAME=VALUE`` pairs, and prints
 validation metrics of that sample: step trigger, displacement of the people who stepped
 (MAE, r), peak-speed MAE, falls, runs not at rest, mean steps, and the calibration's mean
 trial cost; where both stepped, the displacements (people's fitted on the simulation's:
-the slope) and how long each keeps its speed (displacement / whole-trial peak speed). The sample alternates people who stepped and did not, so its accuracy is not
+the slope), how long each keeps its speed (displacement / whole-trial peak speed) and,
+per direction, the mean final displacement's x (right) and y (forward) components. The sample alternates people who stepped and did not, so its accuracy is not
 the accuracy over all trials. Use it on calibration subjects to compare controller
 changes, and keep the held-out subjects for the final check.
 """
@@ -92,6 +93,25 @@ def main(argv: list[str] | None = None) -> int:
                 f" {ratio_s:.2f} s; peak speed people {np.mean([r['measured_peak_speed_m_s'] for r in peak]):.2f},"
                 f" simulation {np.mean([r['simulated_peak_speed_m_s'] for r in peak]):.2f} m/s"
             )
+        # where each ends, per direction: mean final CoM displacement (x right, y forward)
+        parts = []
+        for angle in sorted({r["angle_deg"] for r in both}):
+            g = [r for r in both if r["angle_deg"] == angle]
+            mean = {
+                k: np.mean([r[k] for r in g])
+                for k in (
+                    "measured_displacement_x_m",
+                    "measured_displacement_y_m",
+                    "simulated_displacement_x_m",
+                    "simulated_displacement_y_m",
+                )
+            }
+            parts.append(
+                f"{angle:g}° ({len(g)}) people {mean['measured_displacement_x_m']:+.2f}, "
+                f"{mean['measured_displacement_y_m']:+.2f} / simulation {mean['simulated_displacement_x_m']:+.2f}, "
+                f"{mean['simulated_displacement_y_m']:+.2f}"
+            )
+        print("  where both stepped, mean final x, y [m]: " + "; ".join(parts))
     return 0
 
 

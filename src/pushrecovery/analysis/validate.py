@@ -65,6 +65,10 @@ ROW_COLUMNS = (
     "n_steps",
     "measured_displacement_m",
     "simulated_displacement_m",
+    "measured_displacement_x_m",
+    "measured_displacement_y_m",
+    "simulated_displacement_x_m",
+    "simulated_displacement_y_m",
     "measured_peak_speed_m_s",
     "simulated_peak_speed_m_s",
     "measured_peak_speed_before_step_m_s",
@@ -144,6 +148,11 @@ def _trial_result(trial: Trial, r) -> dict:
         "n_steps": s["n_steps"],
         "measured_displacement_m": math.hypot(trial.final_x, trial.final_y),
         "simulated_displacement_m": s["final_com_displacement_m"],
+        # components in the lab frame of the data (x right, y forward: README, Conventions)
+        "measured_displacement_x_m": trial.final_x,
+        "measured_displacement_y_m": trial.final_y,
+        "simulated_displacement_x_m": s["final_com_displacement_x_m"],
+        "simulated_displacement_y_m": s["final_com_displacement_y_m"],
         # whole trial: MaxLinMom_xf / mass (empty without that column); before the step:
         # MaxSpeed (see Trial.max_speed)
         "measured_peak_speed_m_s": "" if trial.peak_speed is None else trial.peak_speed,
