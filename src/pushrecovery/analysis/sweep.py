@@ -382,10 +382,14 @@ def plot_balance_map(csv_path: Path, png: Path, title: str = "") -> None:
     order = list(OUTCOME_COLORS)
     grid = np.full((len(durs), len(forces)), np.nan)
     steps = np.zeros_like(grid)
+    moving = np.zeros(grid.shape, bool)  # stepped but not at rest by the end of the run
     for r in rows:
         i, j = durs.index(r["duration_s"]), forces.index(r["force_N"])
         grid[i, j] = order.index(r["outcome"])
-        steps[i, j] = r["n_steps"]
+        # the steps the controller planned (a foot lift it did not plan, "passive", is not one)
+        kinds = str(r.get("step_kinds", "")).split()
+        steps[i, j] = sum(k != "passive" for k in kinds) if kinds else r["n_steps"]
+        moving[i, j] = r["outcome"] == "stepped" and r.get("time_to_rest_s", "") == ""
     # at least room for the title, the legend and the axis labels, however small the grid
     size = (max(6.0, 1.0 + 0.55 * len(forces)), max(3.2, 1.2 + 0.45 * len(durs)))
     fig, ax = plt.subplots(figsize=size, constrained_layout=True)
@@ -400,17 +404,20 @@ def plot_balance_map(csv_path: Path, png: Path, title: str = "") -> None:
     for i in range(len(durs)):
         for j in range(len(forces)):
             if not np.isnan(grid[i, j]) and order[int(grid[i, j])] == "stepped":
-                ax.text(j, i, f"{int(steps[i, j])}", ha="center", va="center", fontsize=7)
-    ax.set_xticks(range(len(forces)), [f"{f:g}" for f in forces], rotation=90, fontsize=8)
+                label = f"{int(steps[i, j])}{'*' if moving[i, j] else ''}"
+                ax.text(j, i, label, ha="center", va="center", fontsize=7)
+    ax.set_xticks(range(len(forces)), [f"{f:g}" for f in forces], rotation=90 if len(forces) > 8 else 0, fontsize=8)
     ax.set_yticks(range(len(durs)), [f"{d:g}" for d in durs], fontsize=8)
-    ax.set_xlabel("peak push force [N]")
+    ax.set_xlabel("requested peak push force [N] (applied: × a_PUSH)")
     ax.set_ylabel("push duration [s]")
+    if moving.any():
+        title = f"{title}\n* still moving at the end of the run" if title else "* still moving at the end of the run"
     ax.legend(
         handles=[Patch(color=c, label=k) for k, c in OUTCOME_COLORS.items()],
         loc="upper left",
         bbox_to_anchor=(1.01, 1.0),
         fontsize=8,
-        title="outcome (n steps)",
+        title="outcome (planned steps)",
     )
     ax.set_title(title, fontsize=9)
     _save_figure(fig, png)
