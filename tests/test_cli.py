@@ -608,3 +608,12 @@ def test_a_rerun_into_the_same_folder_leaves_no_file_of_the_old_run(tmp_path):
     assert rc == 0, err
     assert sorted(p.name for p in out.iterdir()) == ["model.xml", "notes.txt", "summary.json", "trajectory.csv"]
     assert json.loads((out / "summary.json").read_text())["inputs"]["push"]["force"] == 30.0
+
+
+def test_a_loop_of_symlinks_is_a_one_line_error(tmp_path):
+    a, b = tmp_path / "a.xml", tmp_path / "b.xml"
+    a.symlink_to(b)
+    b.symlink_to(a)
+    rc, out, err = run_cli(["model", "--out", a])  # (snapshot() cannot stat a loop)
+    assert rc == 2 and out == "" and err.count("\n") == 1 and "a.xml" in err, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.xml", "b.xml"]

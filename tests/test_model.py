@@ -190,3 +190,19 @@ def test_dof_order_is_the_actuator_order(character):
 def test_controller_base_is_abstract():
     with pytest.raises(NotImplementedError):
         Controller().control(None, 0.0)
+
+
+def test_the_video_camera_films_every_push_from_the_front_and_across_it():
+    """For any push direction the camera stands in front of the body (it faces +y) and
+    looks across the push, 70 or 110 deg from its heading."""
+    import math
+
+    from pushrecovery.push.push import direction_vector
+    from pushrecovery.viz.video import camera_azimuth
+
+    for angle in range(0, 360, 15):
+        az = camera_azimuth(float(angle))
+        assert math.sin(math.radians(az)) < 0, angle  # looks toward -y: from in front
+        heading = math.degrees(math.atan2(direction_vector(angle)[1], direction_vector(angle)[0]))
+        off = abs((az - heading + 180.0) % 360.0 - 180.0)
+        assert off in (pytest.approx(70.0), pytest.approx(110.0)), (angle, az)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 
 import pytest
 
@@ -215,3 +216,19 @@ def test_a_sweep_row_with_an_unknown_outcome_is_named_when_plotted(tmp_path):
     path.write_text(path.read_text().replace(",stood,", ",wobbled,", 1))
     with pytest.raises(PushRecoveryError, match=r"sweep.csv: row 1 is not a sweep result"):
         plot_balance_map(path, out / "map.png")
+
+
+def test_a_sweep_folder_of_a_version_without_a_new_parameter_resumes(tmp_path):
+    """sweep.json of an older version lacks the parameters added since; where this sweep
+    has them at their defaults (the older behaviour) it is the same sweep."""
+    import json
+
+    out = tmp_path / "map"
+    run_sweep(SPEC, out, workers=1, progress=False)
+    meta = json.loads((out / "sweep.json").read_text())
+    del meta["params"]["step_delay"]
+    (out / "sweep.json").write_text(json.dumps(meta))
+    run_sweep(SPEC, out, workers=1, progress=False)  # resumes: nothing to run, no error
+    changed = SweepSpec(SPEC.forces, SPEC.durations, params=dataclasses.replace(SPEC.params, step_delay=0.1))
+    with pytest.raises(PushRecoveryError, match="holds a different sweep"):
+        run_sweep(changed, out, workers=1, progress=False)

@@ -252,7 +252,7 @@ def run_sweep(spec: SweepSpec, out: Path, workers: int = 1, progress: bool = Tru
             raise PushRecoveryError(
                 f"{meta_path} is not a sweep description ({exc}); use another --out folder to start a new one"
             ) from None
-        if old != json.loads(json.dumps(meta)):
+        if _older_fields_filled(old, meta) != json.loads(json.dumps(meta)):
             raise PushRecoveryError(
                 f"{out} holds a different sweep ({meta_path}); use another --out folder to start a new one"
             )
@@ -297,6 +297,21 @@ def run_sweep(spec: SweepSpec, out: Path, workers: int = 1, progress: bool = Tru
         if bar is not None:
             bar.close()
     return csv_path
+
+
+def _older_fields_filled(old: dict, meta: dict) -> dict:
+    """``old`` (a sweep.json) with the fields that a later version added to ``body``,
+    ``params`` and ``variability`` filled in, where this sweep has them at their defaults
+    (which reproduce the older behaviour): such a sweep resumes its older folder."""
+    defaults = {"body": BodyConfig(), "params": ModelParams(), "variability": Variability()}
+    old = json.loads(json.dumps(old))
+    for part, default in defaults.items():
+        if not isinstance(old.get(part), dict) or not isinstance(meta.get(part), dict):
+            continue
+        for k, v in meta[part].items():
+            if k not in old[part] and v == getattr(default, k, object()):
+                old[part][k] = v
+    return old
 
 
 def _drop_torn_row(csv_path: Path) -> None:
@@ -389,7 +404,8 @@ def plot_balance_map(csv_path: Path, png: Path, title: str = "") -> None:
         # the steps the controller planned (a foot lift it did not plan, "passive", is not one)
         kinds = str(r.get("step_kinds", "")).split()
         steps[i, j] = sum(k != "passive" for k in kinds) if kinds else r["n_steps"]
-        moving[i, j] = r["outcome"] == "stepped" and r.get("time_to_rest_s", "") == ""
+        # (a sweep.csv of an older version has no time_to_rest_s: unknown, not moving)
+        moving[i, j] = r["outcome"] == "stepped" and r.get("time_to_rest_s", 0.0) == ""
     # at least room for the title, the legend and the axis labels, however small the grid
     size = (max(6.0, 1.0 + 0.55 * len(forces)), max(3.2, 1.2 + 0.45 * len(durs)))
     fig, ax = plt.subplots(figsize=size, constrained_layout=True)

@@ -315,7 +315,7 @@ def _load_checkpoint(path: Path, optimizer: str, fingerprint: str) -> dict:
     if state.get("fingerprint") != fingerprint:
         raise PushRecoveryError(
             f"checkpoint {path} belongs to another calibration (trials, parameters, bounds, seed, swarm size, "
-            "options, weights or simulation settings differ): remove it, start afresh (--no-resume; resume=False in Python) or use another file"
+            "options, weights or simulation settings differ, or another version of pushrecovery wrote it): remove it, start afresh (--no-resume; resume=False in Python) or use another file"
         )
     return state
 

@@ -94,7 +94,10 @@ def write_file_atomic(path: Path, data: bytes, what: str = "file") -> None:
     """
     path = Path(path)
     if path.is_symlink():
-        path = path.resolve()
+        try:
+            path = path.resolve(strict=False)
+        except (OSError, RuntimeError) as exc:  # a loop of links
+            raise PushRecoveryError(f"cannot write {what} {str(path)!r}: {exc}") from None
     if path.exists() and not path.is_file():
         kind = "a folder" if path.is_dir() else "not a regular file (a pipe, a device or a socket)"
         raise PushRecoveryError(f"cannot write {what} {str(path)!r}: it is {kind}; give a file path")

@@ -180,7 +180,7 @@ def compare_trajectory(data_dir, trials: list[Trial], params=None, n: int = 20, 
     measured curve on the same grid, SPM result). The summary holds the trial, the runs'
     outcomes (``run_fell``: one bool per run), the RMS and final differences of the mean
     from the measured curve [m] and the SPM result (without its t curve); the mean, s.d.
-    and SPM test are over the runs that did not fall (a fall is not a recovery to
+    and SPM test are over the runs that did not fall or diverge (a fall is not a recovery to
     compare with a person's; ``fell`` counts them)."""
     m = measured_trajectory(data_dir)
     if m.time[-1] < window:
@@ -188,7 +188,7 @@ def compare_trajectory(data_dir, trials: list[Trial], params=None, n: int = 20, 
     trial = identify_trial(trials, m)
     time, curves, outcomes = simulated_trajectories(trial, m, params, n=n, seed=seed, window=window)
     measured_curve = np.interp(time, m.time, m.displacement)
-    fell = np.array([o == "fell" for o in outcomes], bool)
+    fell = np.array([o in ("fell", "diverged") for o in outcomes], bool)  # no recovery to compare
     kept = curves[~fell]
     spm = None
     if kept.shape[0] >= 2 and np.ptp(kept[:, 1:], axis=0).min() > 0:
@@ -206,7 +206,7 @@ def compare_trajectory(data_dir, trials: list[Trial], params=None, n: int = 20, 
         "window_s": window,
         "outcomes": {k: outcomes.count(k) for k in sorted(set(outcomes))},
         "run_fell": fell.tolist(),
-        "statistics_over": "runs that did not fall",
+        "statistics_over": "runs that did not fall or diverge",
         "measured_final_m": float(measured_curve[-1]),
         "simulated_final_mean_m": float(mean[-1]),
         "simulated_final_sd_m": float(kept[:, -1].std(ddof=1)) if kept.shape[0] > 1 else 0.0,

@@ -101,7 +101,7 @@ def camera_azimuth(push_angle: float | None) -> float:
     """The free camera's azimuth [deg] for a push from ``push_angle`` (None: no push).
 
     The camera looks across the push, 20 deg off square toward the character's front
-    (it faces +y), so that the push arrow and the steps along it are seen side-on; a push
+    (it faces +y; for a push from the front, toward its front as well), so that the push arrow and the steps along it are seen side-on; a push
     from behind is filmed from the front-right. Without a push: from the front-right
     (235 deg). MuJoCo's azimuth a looks along (cos a, sin a); the push drives the body
     along the direction of :func:`~pushrecovery.push.push.direction_vector`.
@@ -109,8 +109,10 @@ def camera_azimuth(push_angle: float | None) -> float:
     if push_angle is None:
         return 235.0
     phi = math.degrees(math.atan2(*direction_vector(push_angle)[1::-1]))  # the push's heading
-    # of the two views across the push, the one from in front of the body (sin a < 0)
-    return min((phi + 110.0, phi - 110.0), key=lambda a: math.sin(math.radians(a))) % 360.0
+    # of the views across the push, 20 deg off square either way, the one most from the
+    # front of the body (sin a most negative; first on a tie)
+    views = (phi + 110.0, phi - 110.0, phi + 70.0, phi - 70.0)
+    return min(views, key=lambda a: round(math.sin(math.radians(a)), 9)) % 360.0
 
 
 def _line(scene, a, b, width: float, rgba) -> None:
