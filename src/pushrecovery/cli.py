@@ -324,11 +324,9 @@ def _cmd_simulate(args) -> int:
     }
     scenario, output = load_scenario(args.config, overrides)
     if args.params:
-        from pushrecovery.params import load_params, uncalibrated_params
-
-        # as for sweep, validate and calibrate: 'uncalibrated' names the starting values
-        params = uncalibrated_params() if args.params == "uncalibrated" else load_params(args.params, scenario.params)
-        scenario = dataclasses.replace(scenario, params=params)
+        # over the scenario's [params]; 'uncalibrated' names the starting values, as for
+        # sweep, validate and calibrate
+        scenario = dataclasses.replace(scenario, params=params_argument(args.params, scenario.params))
     out = Path(args.out)
     check_writable(out)
     result = simulate(scenario)

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pushrecovery.errors import PushRecoveryError, check_finite, check_range, check_real
+from pushrecovery.errors import PushRecoveryError, check_range, check_real
 
 
 @dataclass(frozen=True)
@@ -88,9 +88,8 @@ class ModelParams:
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
-            v = check_finite(f"parameter {f.name}", check_real(f"parameter {f.name}", getattr(self, f.name)))
-            b = BOUNDS[f.name]
-            check_range(f"parameter {f.name}", v, b.lo, b.hi, unit=b.message_unit)
+            name, b = f"parameter {f.name}", BOUNDS[f.name]
+            check_range(name, check_real(name, getattr(self, f.name)), b.lo, b.hi, unit=b.message_unit)
 
     @staticmethod
     def names() -> tuple[str, ...]:
@@ -200,14 +199,15 @@ def uncalibrated_params() -> ModelParams:
     return ModelParams()
 
 
-def params_argument(value: str | None) -> ModelParams:
-    """The parameter set a ``--params`` option names: none -> :func:`default_params`,
-    ``uncalibrated`` -> :func:`uncalibrated_params`, else a TOML file (:func:`load_params`)."""
+def params_argument(value: str | None, base: ModelParams | None = None) -> ModelParams:
+    """The parameter set a ``--params`` option names: none -> ``base`` (default:
+    :func:`default_params`), ``uncalibrated`` -> :func:`uncalibrated_params`, else a TOML
+    file whose keys go over ``base`` (:func:`load_params`)."""
     if value is None:
-        return default_params()
+        return base or default_params()
     if value == "uncalibrated":
         return uncalibrated_params()
-    return load_params(value)
+    return load_params(value, base)
 
 
 #: the other tables (and the ``controller`` key) of a scenario file, which :func:`load_params` passes over

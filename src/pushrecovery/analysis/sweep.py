@@ -422,10 +422,7 @@ def plot_balance_map(csv_path: Path, png: Path, title: str = "") -> None:
             if not np.isnan(grid[i, j]) and order[int(grid[i, j])] == "stepped":
                 label = f"{int(steps[i, j])}{'*' if moving[i, j] else ''}"
                 ax.text(j, i, label, ha="center", va="center", fontsize=7)
-    ax.set_xticks(range(len(forces)), [f"{f:g}" for f in forces], rotation=90 if len(forces) > 8 else 0, fontsize=8)
-    ax.set_yticks(range(len(durs)), [f"{d:g}" for d in durs], fontsize=8)
-    ax.set_xlabel("requested peak push force [N] (applied: × a_PUSH)")
-    ax.set_ylabel("push duration [s]")
+    _grid_axes(ax, forces, durs)
     if moving.any():
         title = f"{title}\n* still moving at the end of the run" if title else "* still moving at the end of the run"
     ax.legend(
@@ -437,6 +434,14 @@ def plot_balance_map(csv_path: Path, png: Path, title: str = "") -> None:
     )
     ax.set_title(title, fontsize=9)
     _save_figure(fig, png)
+
+
+def _grid_axes(ax, forces: list, durs: list) -> None:
+    """Ticks and labels of a force × duration map (the force as requested)."""
+    ax.set_xticks(range(len(forces)), [f"{f:g}" for f in forces], rotation=90 if len(forces) > 8 else 0, fontsize=8)
+    ax.set_yticks(range(len(durs)), [f"{d:g}" for d in durs], fontsize=8)
+    ax.set_xlabel("requested peak push force [N] (applied: × a_PUSH)")
+    ax.set_ylabel("push duration [s]")
 
 
 def _save_figure(fig, png: Path) -> None:
@@ -474,10 +479,7 @@ def _plot_probability_map(probs: dict, forces: list, durs: list, png: Path, titl
             any_fall = True
     im = ax.imshow(moved, origin="lower", cmap="YlOrRd", vmin=0.0, vmax=1.0, aspect="auto")
     fig.colorbar(im, ax=ax, label="probability of a step or a fall")
-    ax.set_xticks(range(len(forces)), [f"{f:g}" for f in forces], rotation=90, fontsize=8)
-    ax.set_yticks(range(len(durs)), [f"{d:g}" for d in durs], fontsize=8)
-    ax.set_xlabel("peak push force [N]")
-    ax.set_ylabel("push duration [s]")
+    _grid_axes(ax, forces, durs)
     n = int(max(p["n"] for p in probs.values()))
     outlined = "; outlined: some runs fell" if any_fall else ""
     ax.set_title(f"{title}\n% of {n} runs per cell that stepped and recovered / fell{outlined}", fontsize=9)

@@ -638,7 +638,7 @@ def _report(out: Path, s: dict, rejected) -> None:
             f"series; {tr['runs']} runs with a varied push (s.d.: direction {tr['spread_sd']['angle_deg']:g} deg, height "
             f"{tr['spread_sd']['height_m']:g} m, force {tr['spread_sd']['force_scale']:g}): "
             + ", ".join(f"{v} {k}" for k, v in tr["outcomes"].items())
-            + ". Mean, s.d. and the SPM test are over the runs that did not fall. "
+            + f". Mean, s.d. and the SPM test are over the {tr.get('statistics_over', 'runs')}. "
             f"Displacement after {tr['window_s']:.2f} s: measured {tr['measured_final_m']:.3f} m, simulated "
             f"{tr['simulated_final_mean_m']:.3f} ± {tr['simulated_final_sd_m']:.3f} m; RMS difference of the mean "
             f"{tr['rms_difference_m']:.3f} m. SPM{{t}} one-sample test against the measured curve: {verdict}{where}.",

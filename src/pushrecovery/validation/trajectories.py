@@ -154,15 +154,18 @@ def plot_trajectories(time, curves, measured_curve, png, spm: dict | None = None
     heading = title
     if spm is not None:
         dt = time[1] - time[0] if len(time) > 1 else 0.0
+        # (label, colour) by the cluster's sign; 0: an SPM result without signs
+        style = {
+            1: ("SPM cluster: simulated above measured", "tab:orange"),
+            -1: ("SPM cluster: simulated below measured", "tab:purple"),
+            0: ("SPM cluster", "0.5"),
+        }
         signs = spm.get("cluster_signs", [0] * len(spm["clusters"]))
         shown = set()
         for (a, b, _p), sign in zip(spm["clusters"], signs, strict=True):
-            kind = "SPM cluster: simulated above measured" if sign > 0 else "SPM cluster: simulated below measured"
-            if sign == 0:
-                kind = "SPM cluster"
-            colour = {1: "tab:orange", -1: "tab:purple"}.get(sign, "0.5")
-            ax.axvspan(a * dt, b * dt, color=colour, alpha=0.15, lw=0, label=None if kind in shown else kind)
-            shown.add(kind)
+            label, colour = style[int(np.sign(sign))]
+            ax.axvspan(a * dt, b * dt, color=colour, alpha=0.15, lw=0, label=None if label in shown else label)
+            shown.add(label)
         verdict = "differ (H0 rejected)" if spm["h0_rejected"] else "no difference found (H0 not rejected)"
         heading = f"{heading}\nSPM{{t}} one-sample, α = {spm['alpha']:g}: {verdict}"
     ax.set_xlabel("time from push onset [s]")

@@ -100,9 +100,10 @@ def render_frames(
 def camera_azimuth(push_angle: float | None) -> float:
     """The free camera's azimuth [deg] for a push from ``push_angle`` (None: no push).
 
-    The camera looks across the push, 20 deg off square toward the character's front
-    (it faces +y; for a push from the front, toward its front as well), so that the push arrow and the steps along it are seen side-on; a push
-    from behind is filmed from the front-right. Without a push: from the front-right
+    The camera looks across the push, 20 deg off square toward the character's front (it
+    faces +y; for a push from the front too), so that the push arrow and the steps along
+    it are seen side-on; a push from behind is filmed from the front-right. Without a
+    push: from the front-right
     (235 deg). MuJoCo's azimuth a looks along (cos a, sin a); the push drives the body
     along the direction of :func:`~pushrecovery.push.push.direction_vector`.
     """
