@@ -169,7 +169,11 @@ def test_push_point_range_of_a_foot_has_no_negative_zero(character):
 def test_an_exponent_with_another_profile_is_refused(profile):
     with pytest.raises(PushRecoveryError, match=rf"push exponent 3.0 applies only to the power-sine.*'{profile}'"):
         PushConfig(force=50, profile=profile, exponent=3.0)
-    assert PushConfig(force=50, profile=profile).exponent == 2.0  # the default stays accepted
+    # an explicit 2 (the power sine's default) would be ignored as well
+    with pytest.raises(PushRecoveryError, match=rf"push exponent 2.0 applies only to the power-sine.*'{profile}'"):
+        PushConfig(force=50, profile=profile, exponent=2.0)
+    assert PushConfig(force=50, profile=profile).exponent is None  # none given: none recorded
+    assert PushConfig(force=50, profile="power-sine").exponent == 2.0
     assert PushConfig(force=50, profile="power-sine", exponent=3.0).exponent == 3.0
 
 
@@ -207,7 +211,7 @@ def test_make_character_is_reusable_across_pushes():
 @pytest.mark.parametrize("kind", ["rectangle", "triangle", "half-sine", "power-sine"])
 def test_tick_forces_equal_the_interval_means(character, kind):
     """The simulation loop's precomputed per-tick forces are the per-interval means."""
-    exponent = 2.5 if kind == "power-sine" else 2.0  # only the power sine has an exponent
+    exponent = 2.5 if kind == "power-sine" else None  # only the power sine has an exponent
     push = resolve_push(PushConfig(force=90, duration=0.43, start=0.61, profile=kind, exponent=exponent), character)
     t0 = np.arange(300) * 0.005
     expected = [push.mean_force(t, t + 0.005) for t in t0]

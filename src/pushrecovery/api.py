@@ -142,7 +142,8 @@ def load_scenario(
 
 def _check_exponent(push: dict[str, Any], cli: Mapping[str, Any], where_file: str) -> None:
     """An exponent given (``--exponent``, or ``exponent`` in ``[push]``) with a profile
-    other than power-sine would be ignored: an error, even at the default value."""
+    other than power-sine would be ignored: an error, even at 2 (:class:`PushConfig`
+    refuses it too; here the message says where it was given)."""
     profile = push.get("profile", PushConfig.profile)
     if "exponent" not in push or profile == "power-sine" or profile not in PROFILES:
         return  # an unknown profile is PushConfig's error

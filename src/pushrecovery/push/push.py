@@ -50,8 +50,9 @@ class PushConfig:
         point_height: height of the point of application above the floor, standing
             pose [m]; ``None``: on the thorax 0.05 H above its centre (the experiment's
             pole), on another body the middle of its height in the standing pose.
-        exponent: p of the power-sine profile sin(pi u)^p [-]; with another profile it
-            must keep its default (an exponent it would ignore is an error).
+        exponent: p of the power-sine profile sin(pi u)^p [-]. Not given: 2 for the
+            power sine and ``None`` for the other profiles, which have no exponent (one
+            given with them, 2 included, would be ignored: an error).
     """
 
     force: float | None = None
@@ -64,14 +65,14 @@ class PushConfig:
     sample_rate: float = 200.0
     body: str = "thorax"
     point_height: float | None = None
-    exponent: float = DEFAULT_EXPONENT
+    exponent: float | None = None
 
     def __post_init__(self) -> None:
         check_choice("profile", self.profile, PROFILES)
-        for name in ("force", "impulse", "duration", "point_height"):
+        for name in ("force", "impulse", "duration", "point_height", "exponent"):
             if getattr(self, name) is not None:
                 check_real(f"push {name}", getattr(self, name))
-        for name in ("angle", "start", "sample_rate", "exponent"):
+        for name in ("angle", "start", "sample_rate"):
             check_real(f"push {name}", getattr(self, name))
         if self.force is not None and self.impulse is not None:
             raise PushRecoveryError(
@@ -93,9 +94,12 @@ class PushConfig:
             raise PushRecoveryError(f"a force file was given but the profile is {self.profile!r}: use profile 'file'")
         if self.point_height is not None:
             check_range("push point height", self.point_height, 0.0, None, unit="m", lo_open=True)
-        check_range("power-sine exponent", self.exponent, 0.05, 100.0)
-        if self.profile != "power-sine" and self.exponent != DEFAULT_EXPONENT:
+        if self.exponent is not None and self.profile != "power-sine":
             raise exponent_error(f"push exponent {self.exponent!r}", self.profile)
+        if self.profile == "power-sine":
+            if self.exponent is None:
+                object.__setattr__(self, "exponent", DEFAULT_EXPONENT)
+            check_range("power-sine exponent", self.exponent, 0.05, 100.0)
 
 
 def exponent_error(what: str, profile: str) -> PushRecoveryError:
@@ -186,7 +190,7 @@ def resolve_push(cfg: PushConfig, character, series: ForceSeries | None = None, 
                 f"the peak push force must be at most {MAX_FORCE:g} N"
             )
     else:
-        profile = standard_profile(cfg.profile, cfg.exponent)
+        profile = standard_profile(cfg.profile, DEFAULT_EXPONENT if cfg.exponent is None else cfg.exponent)
         duration = cfg.duration
         if cfg.force is None and cfg.impulse is None:
             raise PushRecoveryError(
