@@ -31,7 +31,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-from trial_check import params_and_trials  # noqa: E402
+from trial_check import add_set_arguments, params_and_trials  # noqa: E402
 
 from pushrecovery.api import simulate_many  # noqa: E402
 from pushrecovery.body.joints import DOFS  # noqa: E402
@@ -78,10 +78,7 @@ def _chunk(job):
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=60, help="high-intensity trials in the sample")
-    ap.add_argument("--params", default=None, help="parameter TOML (default: the shipped set)")
-    ap.add_argument("--trials", default=None, help="trial table folder (default: ../shared/data/push-trials)")
-    ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("overrides", nargs="*", help="NAME=VALUE parameter overrides")
+    add_set_arguments(ap)
     a = ap.parse_args(argv)
     params, trials = params_and_trials(a)
     pool = [t for t in trials if t.push_name.startswith("PH")]

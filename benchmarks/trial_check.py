@@ -32,6 +32,15 @@ from pushrecovery.data.trials import default_data_dir, load_trials, stratified_s
 from pushrecovery.params import default_params, load_params
 
 
+def add_set_arguments(ap: argparse.ArgumentParser) -> None:
+    """The options that name the parameter set and the trials (read by
+    :func:`params_and_trials`): ``--params``, ``--trials``, ``--workers``, ``NAME=VALUE``."""
+    ap.add_argument("--params", default=None, help="parameter TOML (default: the shipped set)")
+    ap.add_argument("--trials", default=None, help="trial table folder (default: ../shared/data/push-trials)")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("overrides", nargs="*", help="NAME=VALUE parameter overrides")
+
+
 def params_and_trials(a: argparse.Namespace):
     """The parameter set (``--params`` with the ``NAME=VALUE`` overrides) and the trials
     (``--trials``) a benchmark's parsed arguments name."""
@@ -49,10 +58,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--n", type=int, default=120, help="trials in the sample")
     ap.add_argument("--angle", type=float, default=None, help="only this push direction [deg]")
     ap.add_argument("--held-out", action="store_true", help="sample the held-out subjects instead")
-    ap.add_argument("--params", default=None, help="parameter TOML (default: the shipped set)")
-    ap.add_argument("--trials", default=None, help="trial table folder (default: ../shared/data/push-trials)")
-    ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("overrides", nargs="*", help="NAME=VALUE parameter overrides")
+    add_set_arguments(ap)
     a = ap.parse_args(argv)
     params, trials = params_and_trials(a)
     held = {t.subject for t in subject_split(trials, 0.3, 0)[1]}  # the calibrate CLI's default split
