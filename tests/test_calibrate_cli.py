@@ -61,6 +61,7 @@ def test_calibrate_cli_refuses_bad_weights(tmp_path):
         ("w_nope=1", "'w_nope' is not a cost weight"),
         ("w_rest", "must read NAME=VALUE"),
         ("w_rest=-1", "w_rest"),
+        ("w_step=1,w_step=2", "w_step is given twice"),
     ):
         rc, _, err = run_cli(["calibrate", "--names", "a_VEL", "--weights", arg, "--out", tmp_path / "x"])
         assert rc == 2 and msg in err, err
@@ -163,7 +164,7 @@ def test_calibrate_cli_keeps_the_push_physical_unless_told(tmp_path):
         ("a_VEL=x:3", "LO and HI must be numbers"),
         ("a_VEL=50:10", "must be increasing"),
         ("a_VEL=-5:10", "[-5, 10] N·s/m must be increasing and within [0, 400] N·s/m"),
-        ("a_VEL=5:10,a_VEL=20:30", "a_VEL is bounded twice"),
+        ("a_VEL=5:10,a_VEL=20:30", "a_VEL is given twice"),
     ],
 )
 def test_calibrate_cli_refuses_bad_bounds(tmp_path, bounds, message):
@@ -206,3 +207,21 @@ def test_an_unreachable_scheduler_is_a_one_line_error_and_writes_nothing(tmp_pat
     assert rc == 2 and stdout == "" and err.count("\n") == 1, err
     assert "cannot reach the dask scheduler at 'tcp://127.0.0.1:1'" in err
     assert not out.exists()
+
+
+def test_a_scheduler_that_is_not_an_address_is_a_one_line_error(tmp_path):
+    out = tmp_path / "cal"
+    argv = ["calibrate", "--trials", _synthetic_table(tmp_path), "--scheduler", "notanaddress"]
+    argv += ["--particles", "2", "--iters", "1", "--max-trials", "1", "--out", out]
+    rc, stdout, err = run_cli(argv)
+    assert rc == 2 and stdout == "" and err.count("\n") == 1, err
+    assert "--scheduler 'notanaddress' is not a scheduler address" in err and not out.exists()
+
+
+@pytest.mark.parametrize("seed", ["-1", "4294967296", "x"])
+def test_a_seed_out_of_range_is_a_one_line_error(tmp_path, seed):
+    out = tmp_path / "cal"
+    argv = ["calibrate", "--trials", _synthetic_table(tmp_path), "--seed", seed, "--out", out]
+    rc, stdout, err = run_cli(argv)
+    assert rc == 2 and stdout == "" and err.count("\n") == 1, err
+    assert "0 to 4294967295" in err and not out.exists()

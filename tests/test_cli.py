@@ -443,8 +443,8 @@ def test_simulate_succeeds_and_prints_summary(full_run):
 def test_simulate_writes_every_file(full_run):
     *_, target = full_run
     assert sorted(p.name for p in target.iterdir()) == sorted(
-        ["summary.json", "trajectory.csv", "model.xml", "plot.png", "video.mp4"]
-    )  # and no leftover hidden temporary folder
+        [".pushrecovery", "summary.json", "trajectory.csv", "model.xml", "plot.png", "video.mp4"]
+    )  # the marker of a folder pushrecovery wrote, and no leftover hidden temporary folder
 
 
 def test_summary_json(full_run):
@@ -537,7 +537,8 @@ def test_no_video(tmp_path):
     [
         (["--velocity-noise", "-0.1"], ("velocity noise = -0.1", "between 0 and 1")),
         (["--torque-noise", "nan"], ("torque noise", "finite number")),
-        (["--seed", "-3", "--torque-noise", "0.05"], ("seed = -3", "integer >= 0")),
+        (["--seed", "-3", "--torque-noise", "0.05"], ("seed -3", "0 to 4294967295")),
+        (["--seed", "4294967296", "--torque-noise", "0.05"], ("seed 4294967296", "0 to 4294967295")),
         (["--noise-time", "0", "--torque-noise", "0.05"], ("noise correlation time = 0", "greater than 0")),
     ],
 )
@@ -606,8 +607,46 @@ def test_a_rerun_into_the_same_folder_leaves_no_file_of_the_old_run(tmp_path):
     (out / "notes.txt").write_text("mine\n")
     rc, _, err = run_cli(sim_args(out, *FAST, "--no-video", "--no-plots", "--force", "30"))
     assert rc == 0, err
-    assert sorted(p.name for p in out.iterdir()) == ["model.xml", "notes.txt", "summary.json", "trajectory.csv"]
+    assert sorted(p.name for p in out.iterdir()) == [
+        ".pushrecovery",
+        "model.xml",
+        "notes.txt",
+        "summary.json",
+        "trajectory.csv",
+    ]
     assert json.loads((out / "summary.json").read_text())["inputs"]["push"]["force"] == 30.0
+
+
+def test_a_run_into_a_folder_of_the_users_own_files_removes_none(tmp_path):
+    """A folder pushrecovery did not write (no marker) may hold files named like a run's
+    outputs: the run writes its own and removes nothing else."""
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "video.mp4").write_text("my video\n")
+    (out / "plot.png").write_text("my plot\n")
+    rc, _, err = run_cli(sim_args(out, *FAST, "--no-video", "--no-plots"))
+    assert rc == 0, err
+    assert (out / "video.mp4").read_text() == "my video\n" and (out / "plot.png").read_text() == "my plot\n"
+    assert (out / "summary.json").is_file() and (out / ".pushrecovery").is_file()
+
+
+def test_a_folder_where_an_output_file_goes_replaces_nothing(tmp_path):
+    """A folder standing where the run writes a file is an error naming it, before any
+    file of the earlier run is replaced."""
+    out = tmp_path / "run"
+    rc, _, err = run_cli(sim_args(out, *FAST, "--no-video", "--no-plots"))
+    assert rc == 0, err
+    before = (out / "summary.json").read_bytes()
+    (out / "plot.png").mkdir()
+    rc, _, err = run_cli(sim_args(out, *FAST, "--no-video", "--force", "30"))
+    assert rc == 2 and err.count("\n") == 1 and "plot.png" in err and "nothing was replaced" in err, err
+    assert (out / "summary.json").read_bytes() == before
+
+
+@pytest.mark.parametrize("where", ["", "/"])
+def test_an_empty_or_root_output_folder_is_refused(where):
+    rc, _, err = run_cli(["simulate", "--force", "10", "--sim-duration", "1.5", "--out", where, "--quiet"])
+    assert rc == 2 and err.count("\n") == 1 and ("output folder" in err or "the path is empty" in err), err
 
 
 def test_a_loop_of_symlinks_is_a_one_line_error(tmp_path):
@@ -617,3 +656,27 @@ def test_a_loop_of_symlinks_is_a_one_line_error(tmp_path):
     rc, out, err = run_cli(["model", "--out", a])  # (snapshot() cannot stat a loop)
     assert rc == 2 and out == "" and err.count("\n") == 1 and "a.xml" in err, err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.xml", "b.xml"]
+
+
+def test_negative_numbers_in_exponent_form_are_values(tmp_path):
+    """--mass -inf and --angle -1e3 are values (argparse took them for options)."""
+    rc, _, err = run_cli(["simulate", "--mass", "-inf", "--out", tmp_path / "a", "--quiet"])
+    assert rc == 2 and "mass must be a finite number" in err, err
+    rc, _, err = run_cli(sim_args(tmp_path / "b", *FAST, "--angle", "-1e2", "--no-video", "--no-plots", "--quiet"))
+    assert rc == 0, err
+    assert json.loads((tmp_path / "b" / "summary.json").read_text())["inputs"]["push"]["angle"] == -100.0
+
+
+@pytest.mark.parametrize(
+    "argv,fragment",
+    [
+        (["simulate", "--params", ""], "--params: the path is empty"),
+        (["validate", "--trials", ""], "--trials: the path is empty"),
+        (["sweep", "--forces", "10", "--durations", "0.2", "--params", ""], "--params: the path is empty"),
+        (["calibrate", "--names", ""], "give at least one parameter name"),
+    ],
+)
+def test_empty_arguments_are_errors_not_defaults(tmp_path, argv, fragment):
+    rc, _, err = run_cli([*argv, "--out", tmp_path / "o", "--quiet"])
+    assert rc == 2 and err.count("\n") == 1 and fragment in err, err
+    assert not (tmp_path / "o").exists()

@@ -291,3 +291,29 @@ def test_config_file_that_is_not_text(tmp_path):
     cfg = tmp_path / "bad.toml"
     cfg.write_bytes(b"\xff\xfe[push]\n")
     assert_user_error(tmp_path, ["simulate", "--config", cfg, "--out", tmp_path / "out"], str(cfg), "UTF-8")
+
+
+def test_a_byte_order_mark_is_read_past(tmp_path):
+    """Some editors start UTF-8 files with a byte-order mark; TOML itself has none."""
+    from pushrecovery.io.config_file import read_toml
+
+    p = tmp_path / "bom.toml"
+    p.write_bytes(b"\xef\xbb\xbf[push]\nforce = 20.0\n")
+    assert read_toml(p) == {"push": {"force": 20.0}}
+
+
+@pytest.mark.parametrize(
+    "kw,fragment",
+    [
+        ({"height": 1088}, "between 64 and 1072"),  # the offscreen framebuffer is 1920 x 1080
+        ({"width": 1936}, "between 64 and 1920"),
+        ({"width": 640.0}, "whole number of pixels"),
+    ],
+)
+def test_video_sizes_beyond_the_framebuffer_are_refused(kw, fragment):
+    from pushrecovery.errors import PushRecoveryError
+    from pushrecovery.io.config_file import OutputConfig
+
+    with pytest.raises(PushRecoveryError, match=fragment):
+        OutputConfig(**kw)
+    assert OutputConfig(width=1920, height=1072).height == 1072

@@ -252,6 +252,14 @@ def test_force_file_that_is_not_text(tmp_path):
     assert str(f) in str(exc.value) and "\n" not in str(exc.value)
 
 
+def test_force_file_separated_by_semicolons_is_named(tmp_path):
+    """One row of ';'-separated values was read as a header, then as no samples."""
+    f = tmp_path / "semi.csv"
+    f.write_text(";".join(str(v) for v in (0, 10, 40, 10, 0)) + "\n")
+    with pytest.raises(PushRecoveryError, match=r"line 1: values separated by ';'"):
+        read_force_series(f, rate=200.0)
+
+
 def test_force_file_with_a_time_column_is_refused(tmp_path):
     f = tmp_path / "two.csv"
     f.write_text("time,force\n0,1\n0.1,2\n0.2,3\n")
@@ -284,3 +292,9 @@ def test_missing_force_names_the_fields_and_the_flags(character):
         resolve_push(PushConfig(duration=0.3), character)
     with pytest.raises(PushRecoveryError, match=r"push\.file \(--force-file PATH\)"):
         PushConfig(profile="file")
+
+
+@pytest.mark.parametrize("rate", [-5.0, 0.0])
+def test_a_sample_rate_that_is_not_positive_is_refused_with_any_profile(rate):
+    with pytest.raises(PushRecoveryError, match="force sample rate"):
+        PushConfig(force=10.0, sample_rate=rate)

@@ -167,15 +167,43 @@ def test_leg_contact_is_on_by_default():
     assert m.geom_type[thigh_r] == mujoco.mjtGeom.mjGEOM_CAPSULE
 
 
-def test_stickiness_is_the_foot_friction():
+@pytest.mark.parametrize("S", [0.25, 0.75])
+def test_stickiness_is_the_foot_friction(S):
+    """S sets the friction of the foot-floor contacts themselves, below the floor's own
+    friction too (S > 0.5): with equal geom priorities MuJoCo would take the larger."""
     from pushrecovery.control.recovery import stickiness_friction
     from pushrecovery.params import ModelParams
 
     ch = make_character(BodyConfig(friction=0.8))
-    make_controller(Scenario(params=ModelParams(S=0.25)), ch)
-    assert ch.model.geom_friction[ch.foot_geoms[0], 0] == pytest.approx(stickiness_friction(0.25, 0.8))
+    make_controller(Scenario(params=ModelParams(S=S)), ch)
+    mu = stickiness_friction(S, 0.8)
+    assert ch.model.geom_friction[ch.foot_geoms[0], 0] == pytest.approx(mu)
+    d = ch.new_data()  # the standing pose, feet on the floor
+    mujoco.mj_forward(ch.model, d)
+    feet = set(int(g) for g in ch.foot_geoms)
+    found = [d.contact[i] for i in range(d.ncon) if {int(d.contact[i].geom1), int(d.contact[i].geom2)} & feet]
+    assert found, "the standing feet touch the floor"
+    for c in found:
+        assert c.friction[0] == pytest.approx(mu) and c.friction[1] == pytest.approx(mu)
     assert stickiness_friction(0.5, 0.8) == pytest.approx(0.8)
     assert stickiness_friction(1.0, 0.8) == pytest.approx(0.05)
+
+
+def test_saved_model_has_the_runs_sole_friction(tmp_path):
+    """model.xml of a run is the model simulated: the soles carry the friction S gave them."""
+    from pushrecovery.control.recovery import stickiness_friction
+    from pushrecovery.io.config_file import OutputConfig
+    from pushrecovery.params import ModelParams
+
+    r = simulate(
+        Scenario(push=PushConfig(force=20.0, duration=0.2), sim=SimConfig(duration=1.2), params=ModelParams(S=0.75))
+    )
+    r.save(tmp_path / "run", OutputConfig(video=False, plots=False))
+    m = mujoco.MjModel.from_xml_string((tmp_path / "run" / "model.xml").read_text())
+    for g in r.character.foot_geoms:
+        name = mujoco.mj_id2name(r.character.model, mujoco.mjtObj.mjOBJ_GEOM, int(g))
+        assert m.geom(name).friction[0] == pytest.approx(stickiness_friction(0.75, 0.8))
+        assert m.geom(name).priority[0] > m.geom_priority[0]  # over the floor's
 
 
 #: 5th-95th percentile of the final CoM displacement of the people who stepped after a

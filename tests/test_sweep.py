@@ -146,6 +146,48 @@ def test_a_damaged_sweep_description_is_named(tmp_path):
         run_sweep(SPEC, out, workers=1, progress=False)
 
 
+@pytest.mark.parametrize("text", ["[1, 2]", '"x"'])
+def test_a_sweep_description_that_is_not_an_object_is_named(tmp_path, text):
+    out = tmp_path / "map"
+    out.mkdir()
+    (out / "sweep.json").write_text(text)
+    with pytest.raises(PushRecoveryError, match="sweep.json is not a sweep description"):
+        run_sweep(SPEC, out, workers=1, progress=False)
+
+
+def test_a_sweep_csv_of_another_kind_is_refused_before_any_cell_runs(tmp_path, monkeypatch):
+    """A sweep.csv with a foreign header is not appended to (that mixed two tables)."""
+    from pushrecovery.analysis import sweep
+
+    out = tmp_path / "map"
+    out.mkdir()
+    (out / "sweep.csv").write_text("a,b,c\n")
+    monkeypatch.setattr(sweep, "_map", lambda *a, **k: pytest.fail("a cell was simulated"))
+    with pytest.raises(PushRecoveryError, match=r"sweep.csv: its header \('a,b,c'\) is not a sweep's"):
+        run_sweep(SPEC, out, workers=1, progress=False)
+    assert (out / "sweep.csv").read_text() == "a,b,c\n"
+
+
+@pytest.mark.parametrize("kind", ["dangling", "loop", "long"])
+def test_an_output_folder_that_cannot_be_made_is_a_one_line_error(tmp_path, kind):
+    if kind == "dangling":
+        out = tmp_path / "d"
+        out.symlink_to(tmp_path / "nowhere")
+    elif kind == "loop":
+        out = tmp_path / "l1"
+        out.symlink_to(tmp_path / "l2")
+        (tmp_path / "l2").symlink_to(out)
+    else:
+        out = tmp_path / ("a" * 300)
+    with pytest.raises(PushRecoveryError, match="output folder"):
+        run_sweep(SPEC, out, workers=1, progress=False)
+
+
+def test_a_value_listed_twice_is_refused():
+    with pytest.raises(PushRecoveryError, match=r"--forces '10,20,10': 10 is given twice"):
+        parse_range("10,20,10", "--forces")
+
+
 def test_a_huge_range_is_refused_before_it_is_built():
     """0:1e9:1 would be a billion-value list before any check (memory, then a range
     error); it is refused from its count alone."""

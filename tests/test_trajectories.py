@@ -10,6 +10,7 @@ from conftest import need_series, run_cli
 from pushrecovery.data import load_trials
 from pushrecovery.errors import PushRecoveryError
 from pushrecovery.validation.trajectories import (
+    SPM_MIN_RUNS,
     compare_trajectory,
     identify_trial,
     measured_trajectory,
@@ -64,20 +65,30 @@ def test_measured_series_is_identified_with_its_table_row():
 
 def test_compare_trajectory_and_figure(tmp_path):
     root = need_series()
-    info, time, curves, measured, spm = compare_trajectory(root, load_trials(root), n=3, window=1.0)
-    assert curves.shape == (3, time.size) and measured.shape == time.shape
+    n = SPM_MIN_RUNS + 3  # a run or two of this trial fall
+    info, time, curves, measured, spm = compare_trajectory(root, load_trials(root), n=n, window=1.0)
+    assert curves.shape == (n, time.size) and measured.shape == time.shape
     assert np.all(curves[:, 0] == 0.0)
-    assert sum(info["outcomes"].values()) == 3
+    assert sum(info["outcomes"].values()) == n
     # the push phase: the simulated CoM moves forward as the measured one does
     k = int(np.searchsorted(time, 0.5))
     assert np.all(curves[:, k] > 0.05) and measured[k] > 0.05
+    assert sum(not f for f in info["run_fell"]) >= SPM_MIN_RUNS
     assert spm is not None and spm["t"].shape == time.shape
     png = plot_trajectories(time, curves, measured, tmp_path / "t.png", spm, title=info["trial"])
     assert png.stat().st_size > 10_000
     # the statistics are over the runs that did not fall
     fell = np.array(info["run_fell"], bool)
-    assert fell.shape == (3,) and fell.sum() == info["outcomes"].get("fell", 0)
+    assert fell.shape == (n,) and fell.sum() == info["outcomes"].get("fell", 0)
     assert info["simulated_final_mean_m"] == pytest.approx(curves[~fell, -1].mean())
+
+
+def test_too_few_runs_get_no_spm_test():
+    """With a handful of runs the SPM test is not run: its critical t is so large that only
+    the first samples, where no curve has any spread yet, could pass it."""
+    root = need_series()
+    info, *_, spm = compare_trajectory(root, load_trials(root), n=3, window=0.5)
+    assert spm is None and info["spm"] is None and info["spm_min_runs"] == SPM_MIN_RUNS
 
 
 def test_fallen_runs_are_drawn_apart_from_the_band(tmp_path):

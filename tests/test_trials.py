@@ -439,6 +439,26 @@ def test_an_output_folder_that_is_the_data_folder_is_refused(tmp_path, command):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["trials.csv"]
 
 
+@pytest.mark.parametrize("command", ["validate", "calibrate"])
+def test_an_output_folder_that_holds_the_linked_table_is_refused(tmp_path, command):
+    """--trials through a symbolic link: the folder of the table it points to is the data's
+    folder too."""
+    from conftest import run_cli
+
+    real = tmp_path / "real"
+    real.mkdir()
+    path = write_table(real / "trials.csv", SYNTH)
+    before = path.read_bytes()
+    link = tmp_path / "link"
+    link.mkdir()
+    (link / "trials.csv").symlink_to(path)
+    for trials in (link, link / "trials.csv"):
+        rc, stdout, err = run_cli([command, "--trials", trials, "--out", real, "--quiet"])
+        assert rc == 2 and stdout == "" and err.count("\n") == 1, err
+        assert "is the trial data's folder" in err
+        assert path.read_bytes() == before
+
+
 def test_a_negative_trajectory_run_count_is_refused_before_any_simulation(tmp_path, monkeypatch):
     import pushrecovery.analysis.validate as validate
     from conftest import run_cli

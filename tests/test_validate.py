@@ -97,13 +97,24 @@ def test_an_earlier_validations_figures_do_not_stay(results, tmp_path):
     """A trajectory figure or torque surface of an earlier validation in the folder,
     which this one does not draw, is removed; other files stay."""
     out = tmp_path / "val"
-    out.mkdir()
+    write_validation(out, results, summarize(results, default_params()), [])  # the earlier validation
     for name in ("trajectory.png", "torque_old_exertion.png", "mine.txt"):
         (out / name).write_text("earlier\n")
     write_validation(out, results, summarize(results, default_params()), [])
     names = {p.name for p in out.iterdir()}
     assert "mine.txt" in names and "trials.csv" in names
     assert "trajectory.png" not in names and "torque_old_exertion.png" not in names
+
+
+def test_a_folder_pushrecovery_did_not_write_keeps_its_files(results, tmp_path):
+    """Files named like a validation's figures in a folder of the user's own stay."""
+    out = tmp_path / "val"
+    out.mkdir()
+    for name in ("trajectory.png", "torque_my_analysis.png"):
+        (out / name).write_text("mine\n")
+    write_validation(out, results, summarize(results, default_params()), [])
+    assert (out / "trajectory.png").read_text() == "mine\n"
+    assert (out / "torque_my_analysis.png").read_text() == "mine\n"
 
 
 def test_parallel_equals_serial(results):

@@ -3,8 +3,8 @@
 >>> from pushrecovery import BodyConfig, PushConfig, Scenario, simulate
 >>> result = simulate(Scenario(body=BodyConfig(1.70, 70.0),
 ...                            push=PushConfig(force=120, duration=0.4, angle=90)))
->>> result.summary["outcome"]
-'stood'
+>>> result.summary["outcome"]                # one side step, then at rest
+'stepped'
 >>> result.save("runs/example")            # summary, trajectory, model, plot, video
 """
 

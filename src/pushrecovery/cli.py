@@ -7,9 +7,11 @@ one line (``pushrecovery: error: ...``) with exit status 2 and no traceback.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import json
 import os
+import re
 import sys
 from pathlib import Path
 
@@ -18,6 +20,12 @@ from pushrecovery.params import params_argument
 
 
 class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        # argparse takes -5 and -0.5 for values but -1e3 and -inf for options ("expected one
+        # argument"): every number is a value here (no option looks like one)
+        self._negative_number_matcher = re.compile(r"^-(\d+\.?\d*|\.\d+)(e[+-]?\d+)?$|^-(inf|infinity|nan)$", re.I)
+
     def error(self, message: str):  # argparse's own errors: also one line, status 2
         self.exit(2, f"pushrecovery: error: {message}\n")
 
@@ -27,6 +35,25 @@ def _number(text: str) -> float:
         return float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+
+
+def _path(text: str) -> str:
+    """A path: not empty (an empty one would mean the current folder, or the default)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("the path is empty: give a folder or file path")
+    return text
+
+
+def _seed(text: str) -> int:
+    """A random seed: an integer 0 .. 2**32 - 1 (the range numpy's legacy seeding, which
+    the particle swarm uses, takes)."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer seed (0 to 4294967295)") from None
+    if not 0 <= v <= 2**32 - 1:
+        raise argparse.ArgumentTypeError(f"seed {v} is out of range: must be 0 to 4294967295")
+    return v
 
 
 PARAMS_HELP = (
@@ -44,13 +71,18 @@ CALIBRATE_DEFAULT_BOUNDS = {"a_PUSH": (0.8, 1.25)}
 
 def _named_items(text: str, flag: str, form: str, example: str, allowed, what: str):
     """(item, NAME, VALUE) of each ``NAME=VALUE`` in the comma-separated ``text``, NAME
-    checked against ``allowed`` (one-line errors naming ``flag`` and the item)."""
+    checked against ``allowed`` and given once (one-line errors naming ``flag`` and the
+    item)."""
+    seen = set()
     for item in filter(None, (x.strip() for x in text.split(","))):
         name, sep, value = item.partition("=")
         if not sep:
             raise PushRecoveryError(f"{flag} {item!r}: must read {form}, e.g. {example}")
         if name not in allowed:
             raise PushRecoveryError(f"{flag} {item!r}: {name!r} is not {what} ({', '.join(allowed)})")
+        if name in seen:
+            raise PushRecoveryError(f"{flag} {item!r}: {name} is given twice; give each once")
+        seen.add(name)
         yield item, name, value
 
 
@@ -64,11 +96,7 @@ def _parse_bounds(text: str, names: tuple[str, ...]) -> tuple[list[float], list[
         if n in CALIBRATE_DEFAULT_BOUNDS:
             lo[i], hi[i] = CALIBRATE_DEFAULT_BOUNDS[n]
     form, example = "NAME=LO:HI", "a_PUSH=0.8:1.25"
-    seen = set()
     for item, name, rng in _named_items(text, "--bounds", form, example, names, "a calibrated parameter"):
-        if name in seen:
-            raise PushRecoveryError(f"--bounds {item!r}: {name} is bounded twice; give each parameter once")
-        seen.add(name)
         a, sep, b = rng.partition(":")
         if not sep:
             raise PushRecoveryError(f"--bounds {item!r}: must read {form}, e.g. {example}")
@@ -120,7 +148,7 @@ def _add_push_args(p: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--exponent", type=_number, help="p of the power-sine profile sin(pi u)^p (default 2; power-sine only)"
     )
-    g.add_argument("--force-file", dest="file", help="CSV force series (one value in N per sample)")
+    g.add_argument("--force-file", dest="file", type=_path, help="CSV force series (one value in N per sample)")
     g.add_argument("--sample-rate", type=_number, help="sample rate of --force-file [Hz] (default 200)")
     g.add_argument("--push-body", dest="body", help="body pushed (default thorax)")
     g.add_argument(
@@ -146,7 +174,7 @@ def _add_sim_args(p: argparse.ArgumentParser) -> None:
 
 def _add_variability_args(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("variability (sensory and motor noise; default off: deterministic)")
-    g.add_argument("--seed", type=int, help="seed of the noise (default 0)")
+    g.add_argument("--seed", type=_seed, help="seed of the noise (default 0)")
     g.add_argument(
         "--velocity-noise",
         dest="velocity_noise",
@@ -189,13 +217,13 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     s = sub.add_parser("simulate", help="simulate one push and write its summary, trajectory, plot and video")
-    s.add_argument("--config", help="scenario TOML file ([body], [push], [sim], [physics], [output])")
+    s.add_argument("--config", type=_path, help="scenario TOML file ([body], [push], [sim], [physics], [output])")
     _add_body_args(s)
     _add_push_args(s)
     _add_sim_args(s)
-    s.add_argument("--params", help="parameter TOML file ([params] table), over the config's [params]")
+    s.add_argument("--params", type=_path, help="parameter TOML file ([params] table), over the config's [params]")
     _add_variability_args(s)
-    s.add_argument("--out", required=True, help="output folder")
+    s.add_argument("--out", required=True, type=_path, help="output folder")
     s.add_argument("--no-video", dest="video", action="store_const", const=False, help="skip the MP4")
     s.add_argument("--no-plots", dest="plots", action="store_const", const=False, help="skip the PNG")
     s.add_argument("--fps", type=_number, help="video frame rate (default 30)")
@@ -208,9 +236,9 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--profile", default="triangle", help="push profile (default triangle)")
     w.add_argument("--height", type=_number, default=1.70, help="body height [m] (default 1.70)")
     w.add_argument("--mass", type=_number, default=70.0, help="body mass [kg] (default 70)")
-    w.add_argument("--params", help=PARAMS_HELP)
+    w.add_argument("--params", type=_path, help=PARAMS_HELP)
     w.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="worker processes (default: all cores)")
-    w.add_argument("--out", required=True, help="output folder (sweep.csv, sweep.json, balance_map.png)")
+    w.add_argument("--out", required=True, type=_path, help="output folder (sweep.csv, sweep.json, balance_map.png)")
     w.add_argument(
         "--repeats", type=int, default=1, help="runs per cell, seeds seed, seed+1, ... (needs noise; default 1)"
     )
@@ -221,13 +249,17 @@ def build_parser() -> argparse.ArgumentParser:
         "validate", help="simulate the human push trials and compare (step trigger, displacement, torques)"
     )
     v.add_argument(
-        "--trials", help="trial folder or trials.csv (default $PUSHRECOVERY_DATA or ../shared/data/push-trials)"
+        "--trials",
+        type=_path,
+        help="trial folder or trials.csv (default $PUSHRECOVERY_DATA or ../shared/data/push-trials)",
     )
-    v.add_argument("--params", help=PARAMS_HELP)
+    v.add_argument("--params", type=_path, help=PARAMS_HELP)
     v.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="worker processes (default: all cores)")
     v.add_argument("--limit", type=int, help="simulate only the first N trials (a quick look)")
     v.add_argument("--subjects", help="only these subjects (comma-separated ids), e.g. the held-out ones")
-    v.add_argument("--out", required=True, help="output folder (trials.csv, validation.json, report.md, figures)")
+    v.add_argument(
+        "--out", required=True, type=_path, help="output folder (trials.csv, validation.json, report.md, figures)"
+    )
     v.add_argument(
         "--trajectory-runs",
         type=int,
@@ -246,7 +278,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     c = sub.add_parser("calibrate", help="fit model parameters to the human trials (PSO or CMA-ES)")
     c.add_argument(
-        "--trials", help="trial folder or trials.csv (default $PUSHRECOVERY_DATA or ../shared/data/push-trials)"
+        "--trials",
+        type=_path,
+        help="trial folder or trials.csv (default $PUSHRECOVERY_DATA or ../shared/data/push-trials)",
     )
     c.add_argument(
         "--stage",
@@ -259,7 +293,7 @@ def build_parser() -> argparse.ArgumentParser:
         "T,a1,a2,b2,T_f, H_s, S, a_VEL, a_CoM, a_PUSH, the stance ankle's kp/kd, the capture margins and "
         "crossover_speed; for the joint stage: the stance and swing leg gains, and it takes only kp_*/kd_* gains)",
     )
-    c.add_argument("--params", help="base parameter set: " + PARAMS_HELP)
+    c.add_argument("--params", type=_path, help="base parameter set: " + PARAMS_HELP)
     c.add_argument("--angles", default="0,45,90,135,180", help="push directions to calibrate on [deg]")
     c.add_argument(
         "--bounds",
@@ -277,7 +311,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--holdout",
         help="subjects held out, comma-separated (instead of a seeded draw of --val-fraction of them)",
     )
-    c.add_argument("--seed", type=int, default=0, help="seeds the split, the trial draw and the optimizer")
+    c.add_argument("--seed", type=_seed, default=0, help="seeds the split, the trial draw and the optimizer")
     c.add_argument(
         "--optimizer",
         default="cma",
@@ -289,12 +323,14 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--scheduler", help="dask.distributed scheduler address (instead of local workers)")
     c.add_argument("--sim-duration", dest="sim_duration", type=_number, default=5.0, help="simulated time [s]")
     c.add_argument("--no-resume", dest="resume", action="store_false", help="ignore an existing checkpoint")
-    c.add_argument("--out", required=True, help="output folder (params.toml, calibration.json, history.png)")
+    c.add_argument(
+        "--out", required=True, type=_path, help="output folder (params.toml, calibration.json, history.png)"
+    )
     c.add_argument("--quiet", action="store_true", help="no progress bar")
 
     m = sub.add_parser("model", help="export the generated MuJoCo model (MJCF)")
     _add_body_args(m)
-    m.add_argument("--out", required=True, help="output .xml file")
+    m.add_argument("--out", required=True, type=_path, help="output .xml file")
     return parser
 
 
@@ -385,11 +421,15 @@ def _require_trials(trials, rejected, path) -> None:
 def _out_apart_from_data(out: Path, data: Path) -> None:
     """An output folder that is the trial data's own folder would overwrite the table
     (both are trials.csv) and could remove its files: an error."""
-    folder = data if data.is_dir() else data.parent
-    if out.exists() and folder.exists() and os.path.samefile(out, folder):
-        raise PushRecoveryError(
-            f"output folder {str(out)!r} is the trial data's folder {str(folder)!r}: give --out another folder"
-        )
+    folders = {data if data.is_dir() else data.parent}
+    with contextlib.suppress(OSError, RuntimeError):  # the table through a link: its own folder too
+        table = (data / "trials.csv") if data.is_dir() else data
+        folders.add(table.resolve(strict=True).parent)
+    for folder in folders:
+        if out.exists() and folder.exists() and os.path.samefile(out, folder):
+            raise PushRecoveryError(
+                f"output folder {str(out)!r} is the trial data's folder {str(folder)!r}: give --out another folder"
+            )
 
 
 def _cmd_validate(args) -> int:
@@ -497,7 +537,7 @@ def _cmd_calibrate(args) -> int:
     from pushrecovery.data.series import attach_series
     from pushrecovery.data.trials import calibration_sample, default_data_dir, load_trials, subject_split
     from pushrecovery.errors import check_choice
-    from pushrecovery.io.run_folder import check_writable, staged_output
+    from pushrecovery.io.run_folder import check_writable, make_folder, staged_output
     from pushrecovery.params import ModelParams
 
     check_choice("optimizer", args.optimizer, ("pso", "cma"))
@@ -507,7 +547,9 @@ def _cmd_calibrate(args) -> int:
         "crossover_speed,restep_mos,ds_hold,w_capture,a_hold",
         "joint": "kp_hip,kd_hip,kp_knee,kd_knee,kp_ankle,kd_ankle,kp_swing_hip,kp_swing_knee,kp_swing_ankle",
     }
-    names = tuple(n.strip() for n in (args.names or default_names[args.stage]).split(",") if n.strip())
+    names = tuple(
+        n.strip() for n in (default_names[args.stage] if args.names is None else args.names).split(",") if n.strip()
+    )
     weights = JointStageWeights() if args.stage == "joint" else CostWeights()
     if args.weights:
         weights = _parse_weights(args.weights, weights)
@@ -542,9 +584,8 @@ def _cmd_calibrate(args) -> int:
     check_writable(out)
     _out_apart_from_data(out, path)
     evaluator = DaskEvaluator(args.scheduler) if args.scheduler else LocalEvaluator(args.workers)
-    created = not out.exists()
+    created = make_folder(out)
     try:
-        out.mkdir(parents=True, exist_ok=True)
         result = calibrate(
             chosen,
             names,

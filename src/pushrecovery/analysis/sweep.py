@@ -14,6 +14,7 @@ serially under the GIL, so processes scale better here; see BENCHMARKS.md.)
 
 from __future__ import annotations
 
+import collections
 import csv
 import dataclasses
 import json
@@ -70,6 +71,9 @@ def parse_range(text: str, name: str) -> list[float]:
             raise ValueError
         if len(vals) > MAX_RANGE_VALUES:
             raise PushRecoveryError(f"{name} has {len(vals)} values: at most {MAX_RANGE_VALUES}")
+        twice = sorted(v for v, k in collections.Counter(vals).items() if k > 1)
+        if twice:
+            raise PushRecoveryError(f"{name} {text!r}: {twice[0]:g} is given twice; give each value once")
         return vals
     except PushRecoveryError:
         raise
@@ -209,7 +213,16 @@ def _read_done(
         return done
     grid = None if cells is None else set(cells)
     with csv_path.open(newline="") as fh:
-        for i, row in enumerate(csv.DictReader(fh), start=1):
+        reader = csv.DictReader(fh)
+        names = set(reader.fieldnames or ())
+        if reader.fieldnames is not None and not ({"force_N", "duration_s", "seed"} <= names <= set(COLUMNS)):
+            # (an older sweep's header may lack columns added since: it resumes)
+            shown = ",".join(reader.fieldnames)
+            raise PushRecoveryError(
+                f"{csv_path}: its header ({shown[:80]!r}) is not a sweep's ({','.join(COLUMNS[:4])},...): the file does "
+                "not belong to this sweep; remove it to start over, or use another --out folder"
+            )
+        for i, row in enumerate(reader, start=1):
             try:
                 key = (float(row["force_N"]), float(row["duration_s"]), int(row["seed"]))
                 if not (math.isfinite(key[0]) and math.isfinite(key[1])):
@@ -235,11 +248,9 @@ def run_sweep(spec: SweepSpec, out: Path, workers: int = 1, progress: bool = Tru
     """Run (or resume) the sweep into folder ``out``; return the CSV path."""
     if workers < 1:
         raise PushRecoveryError(f"workers = {workers}: must be at least 1")
-    from pushrecovery.io.run_folder import check_writable, write_file_atomic
+    from pushrecovery.io.run_folder import make_folder, write_file_atomic
 
-    check_writable(out)
-    created = not out.exists()
-    out.mkdir(parents=True, exist_ok=True)
+    created = make_folder(out)
     meta_path, csv_path = out / "sweep.json", out / "sweep.csv"
     for p in (meta_path, csv_path):
         if p.exists() and not p.is_file():
@@ -248,6 +259,8 @@ def run_sweep(spec: SweepSpec, out: Path, workers: int = 1, progress: bool = Tru
     if meta_path.exists():
         try:
             old = json.loads(meta_path.read_text())
+            if not isinstance(old, dict):
+                raise ValueError(f"a JSON {type(old).__name__}, not an object")
         except (OSError, ValueError) as exc:
             raise PushRecoveryError(
                 f"{meta_path} is not a sweep description ({exc}); use another --out folder to start a new one"

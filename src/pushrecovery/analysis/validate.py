@@ -618,7 +618,11 @@ def _report(out: Path, s: dict, rejected) -> None:
         ]
     else:
         spm = tr["spm"]
-        verdict = "not tested" if spm is None else ("differ" if spm["h0_rejected"] else "no difference found")
+        verdict = (
+            f"not run (it needs at least {tr.get('spm_min_runs', 2)} runs that did not fall)"
+            if spm is None
+            else ("differ" if spm["h0_rejected"] else "no difference found")
+        )
         where = (
             ""
             if not spm or not spm["clusters"]

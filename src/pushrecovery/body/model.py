@@ -221,6 +221,7 @@ def build_spec(
     physics: PhysicsConfig | None = None,
     kp: np.ndarray | None = None,
     kd: np.ndarray | None = None,
+    foot_friction: float | None = None,
 ) -> mujoco.MjSpec:
     """Generate the character, floor and actuators as an :class:`mujoco.MjSpec`.
 
@@ -228,6 +229,8 @@ def build_spec(
         body, physics: size and engine options.
         kp, kd: (25,) joint gains in :data:`~pushrecovery.body.joints.DOFS` order
             [N·m/rad, N·m·s/rad]; default: :func:`pushrecovery.control.gains.default_gains`.
+        foot_friction: sliding friction of the soles [-] (the recovery controller sets it
+            from the stickiness S on the compiled model); None: ``body.friction``.
     """
     if kp is None or kd is None:
         from pushrecovery.control.gains import default_gains
@@ -389,7 +392,15 @@ def build_spec(
                 contype=bits[0],
                 conaffinity=bits[1],
                 material=mat,
-                friction=(body.friction, 0.005, 0.0001),
+                friction=(
+                    foot_friction if (name in names.FEET and foot_friction is not None) else body.friction,
+                    0.005,
+                    0.0001,
+                ),
+                # a foot's own friction is its contact's: with equal priorities MuJoCo takes
+                # the larger of the two geoms' values, so the floor's would override a lower
+                # shoe friction (stickiness S above 0.5)
+                priority=1 if name in names.FEET else 0,
             )
         if name == names.ROOT_BODY:
             mb.add_freejoint(name=names.ROOT_JOINT)
@@ -508,8 +519,9 @@ def model_xml(
     physics: PhysicsConfig | None = None,
     kp: np.ndarray | None = None,
     kd: np.ndarray | None = None,
+    foot_friction: float | None = None,
 ) -> str:
-    """The generated model as MJCF text."""
-    spec = build_spec(body, physics, kp, kd)
+    """The generated model as MJCF text (arguments: :func:`build_spec`)."""
+    spec = build_spec(body, physics, kp, kd, foot_friction)
     spec.compile()
     return spec.to_xml()

@@ -345,6 +345,10 @@ class DaskEvaluator:
                     f"cannot reach the dask scheduler at {client!r}: {exc}; start one (dask scheduler) or leave "
                     "out --scheduler to use local processes"
                 ) from None
+            except (ValueError, TypeError) as exc:  # not an address: no port, an unknown protocol
+                raise PushRecoveryError(
+                    f"--scheduler {client!r} is not a scheduler address ({exc}); give one as tcp://HOST:PORT"
+                ) from None
         else:
             raise PushRecoveryError(f"DaskEvaluator needs a distributed.Client or a scheduler address, got {client!r}")
 

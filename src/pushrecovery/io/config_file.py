@@ -42,10 +42,12 @@ class OutputConfig:
         check_bool("video", self.video)
         check_bool("plots", self.plots)
         check_range("video fps", check_real("video fps", self.fps), 1.0, 240.0, unit="1/s")
-        for name in ("width", "height"):
+        for name, top in (("width", 1920), ("height", 1072)):  # within the 1920 x 1080 offscreen framebuffer
             v = getattr(self, name)
-            if not isinstance(v, int) or isinstance(v, bool) or v < 64 or v > 1920 or v % 16:
-                raise PushRecoveryError(f"video {name} = {v!r} pixels: must be a multiple of 16 between 64 and 1920")
+            if not isinstance(v, int) or isinstance(v, bool):
+                raise PushRecoveryError(f"video {name} = {v!r}: must be a whole number of pixels (e.g. 640)")
+            if v < 64 or v > top or v % 16:
+                raise PushRecoveryError(f"video {name} = {v!r} pixels: must be a multiple of 16 between 64 and {top}")
 
 
 #: the keys of a scenario file's tables that hold file paths
@@ -60,8 +62,10 @@ def read_toml(path: str | Path) -> dict[str, Any]:
     """
     p = Path(path)
     try:
-        with p.open("rb") as fh:
-            data = tomllib.load(fh)
+        raw = p.read_bytes()
+        if raw.startswith(b"\xef\xbb\xbf"):  # a UTF-8 byte-order mark, as some editors write
+            raw = raw[3:]
+        data = tomllib.loads(raw.decode("utf-8"))
     except OSError as exc:
         raise PushRecoveryError(f"cannot read config file {str(p)!r}: {exc.strerror or exc}") from None
     except tomllib.TOMLDecodeError as exc:

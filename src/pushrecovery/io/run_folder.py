@@ -21,17 +21,44 @@ from pathlib import Path
 from pushrecovery.errors import PushRecoveryError
 
 RUN_FILES = ("summary.json", "trajectory.csv", "model.xml", "plot.png", "video.mp4")
+#: hidden file that marks a folder written by pushrecovery: only in such a folder are an
+#: earlier run's outputs that this run does not write again removed
+MARKER = ".pushrecovery"
 
 
 def check_writable(out: Path) -> None:
-    """Fail early, with one line, if ``out`` cannot be created or written."""
-    if out.exists() and not out.is_dir():
-        raise PushRecoveryError(f"output folder {str(out)!r} exists and is not a folder")
-    parent = out if out.exists() else _first_existing_parent(out)
-    if not parent.is_dir():
-        raise PushRecoveryError(f"output folder {str(out)!r} cannot be created: {str(parent)!r} is not a folder")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise PushRecoveryError(f"output folder {str(out)!r} is not writable (no write permission on {str(parent)!r})")
+    """Fail early, with one line, if ``out`` cannot be created or written (or is the
+    root of a file system, which no run should fill)."""
+    try:
+        if str(out) == "":
+            raise PushRecoveryError("output folder '' is empty: give a folder path")
+        if out.absolute() == Path(out.absolute().anchor):
+            raise PushRecoveryError(f"output folder {str(out)!r} is the root of the file system: give a folder in it")
+        if out.exists() and not out.is_dir():
+            raise PushRecoveryError(f"output folder {str(out)!r} exists and is not a folder")
+        if out.is_symlink() and not out.exists():
+            raise PushRecoveryError(f"output folder {str(out)!r} is a broken symbolic link")
+        parent = out if out.exists() else _first_existing_parent(out)
+        if not parent.is_dir():
+            raise PushRecoveryError(f"output folder {str(out)!r} cannot be created: {str(parent)!r} is not a folder")
+        if not os.access(parent, os.W_OK | os.X_OK):
+            raise PushRecoveryError(
+                f"output folder {str(out)!r} is not writable (no write permission on {str(parent)!r})"
+            )
+    except OSError as exc:  # a name too long, a loop of links
+        raise PushRecoveryError(f"output folder {str(out)[:80]!r} cannot be used: {exc.strerror or exc}") from None
+
+
+def make_folder(out: Path) -> bool:
+    """Create ``out`` (and its parents) after :func:`check_writable`; True if it was
+    created. An :class:`OSError` becomes a one-line error naming the folder."""
+    check_writable(out)
+    created = not out.exists()
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise PushRecoveryError(f"output folder {str(out)!r} cannot be created: {exc.strerror or exc}") from None
+    return created
 
 
 def _first_existing_parent(p: Path) -> Path:
@@ -46,32 +73,43 @@ def staged_output(out: Path, keep_folder: bool = False, owned: tuple[str, ...] =
     """Write a set of output files into ``out`` all at once, or not at all.
 
     Yields a hidden temporary folder inside ``out``; the files written there are moved
-    into ``out`` only when the block ends without an error. Files in ``out`` that match
-    one of the glob patterns ``owned`` (the outputs of an earlier run of the same kind)
-    and that this run did not write are removed then, so that an old figure or video
-    never sits beside the new results. Any :class:`OSError` (a full disk, a folder that
-    ``os.access`` said was writable and is not) becomes a one-line
-    :class:`~pushrecovery.errors.PushRecoveryError` that names ``out``; the temporary
-    folder is removed, and so is ``out`` itself if this call created it, unless
-    ``keep_folder`` (a calibration keeps its checkpoint there).
+    into ``out`` only when the block ends without an error, and only after every
+    destination has been checked (a folder or other non-file where a file goes is an
+    error naming it, before anything is replaced). In a folder that pushrecovery wrote
+    before (it holds the hidden :data:`MARKER` file), files that match one of the glob
+    patterns ``owned`` (the outputs of an earlier run of the same kind) and that this run
+    did not write are removed then, so that an old figure or video never sits beside the
+    new results; in any other folder nothing but this run's own files is touched. Any
+    :class:`OSError` (a full disk, a folder that ``os.access`` said was writable and is
+    not) becomes a one-line :class:`~pushrecovery.errors.PushRecoveryError` that names
+    ``out``; the temporary folder is removed, and so is ``out`` itself if this call
+    created it, unless ``keep_folder`` (a calibration keeps its checkpoint there).
     """
-    check_writable(out)
-    created = not out.exists()
+    created = make_folder(out)
     ok = False
     try:
-        out.mkdir(parents=True, exist_ok=True)
+        ours = (out / MARKER).is_file()
         tmp = Path(tempfile.mkdtemp(prefix=".partial-", dir=out))
     except OSError as exc:
         raise PushRecoveryError(f"output folder {str(out)!r} cannot be written: {exc.strerror or exc}") from None
     try:
         yield tmp
+        (tmp / MARKER).write_text("written by pushrecovery: its outputs here are replaced by the next run's\n")
         written = set(os.listdir(tmp))
         for name in sorted(written):
+            dest = out / name
+            if dest.exists() and not dest.is_file():
+                raise PushRecoveryError(
+                    f"cannot write {str(dest)!r}: it is not a regular file (a folder, a pipe or a device); "
+                    "nothing was replaced"
+                )
+        for name in sorted(written):
             os.replace(tmp / name, out / name)
-        for pattern in owned:
-            for old in out.glob(pattern):
-                if old.name not in written and old.is_file():
-                    old.unlink()
+        if ours:
+            for pattern in owned:
+                for old in out.glob(pattern):
+                    if old.name not in written and old.is_file():
+                        old.unlink()
         ok = True
     except OSError as exc:
         raise PushRecoveryError(f"output folder {str(out)!r} cannot be written: {exc.strerror or exc}") from None
@@ -131,13 +169,17 @@ def write_run(result, out: Path, output, progress: bool = False) -> Path:
     """Write the run folder for ``result`` (an :class:`pushrecovery.api.Result`)."""
     from pushrecovery.body.model import model_xml
     from pushrecovery.control.pd import actuator_gains
+    from pushrecovery.control.recovery import stickiness_friction
     from pushrecovery.io.trajectory import write_trajectory
 
     with staged_output(out, owned=RUN_FILES) as tmp:
         (tmp / "summary.json").write_text(json.dumps(_jsonable(result.summary), indent=2) + "\n")
         write_trajectory(result.recording, tmp / "trajectory.csv")
         kp, kd = actuator_gains(result.character.model)
-        (tmp / "model.xml").write_text(model_xml(result.character.body, result.character.physics, kp, kd))
+        mu = None  # the soles' friction of this run: the recovery controller's stickiness S
+        if result.scenario.controller == "recovery":
+            mu = stickiness_friction(result.scenario.params.S, result.character.body.friction)
+        (tmp / "model.xml").write_text(model_xml(result.character.body, result.character.physics, kp, kd, mu))
         if output.plots:
             from pushrecovery.viz.plots import plot_run
 

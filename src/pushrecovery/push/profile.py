@@ -155,6 +155,10 @@ def read_force_series(path: str | Path, rate: float) -> ForceSeries:
         if not cells:
             continue
         if ln == 1 and not data and not _is_number(cells[0]):
+            if ";" in cells[0] and all(_is_number(x) for x in cells[0].split(";") if x.strip()):
+                raise PushRecoveryError(
+                    f"{p}: line 1: values separated by ';': a force file separates them by commas or line ends"
+                )
             continue  # header line
         data.append((ln, cells))
     if len(data) > 1:

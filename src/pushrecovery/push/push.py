@@ -74,6 +74,7 @@ class PushConfig:
                 check_real(f"push {name}", getattr(self, name))
         for name in ("angle", "start", "sample_rate"):
             check_real(f"push {name}", getattr(self, name))
+        check_range("force sample rate", self.sample_rate, 0.0, 1e6, unit="Hz", lo_open=True)
         if self.force is not None and self.impulse is not None:
             raise PushRecoveryError(
                 f"give the push as peak force or as impulse, not both (force={self.force!r}, impulse={self.impulse!r})"

@@ -38,7 +38,7 @@ from pushrecovery.body.sensors import SensorMap
 from pushrecovery.control.base import FALLEN, STANDING, Controller
 from pushrecovery.control.pd import PDControl, actuator_gains, set_actuator_gains
 from pushrecovery.errors import PushRecoveryError
-from pushrecovery.push.push import Push, apply_push
+from pushrecovery.push.push import Push, PushConfig, apply_push, resolve_push
 from pushrecovery.sim.config import SimConfig, substeps
 from pushrecovery.sim.recording import Recording
 from pushrecovery.sim.variability import MotorNoise, PerceptionNoise, Variability
@@ -69,7 +69,9 @@ class Simulation:
     Args:
         character: built character (its model is not modified).
         controller: gives a :class:`~pushrecovery.control.base.Command` each tick.
-        push: the push, or None for quiet standing.
+        push: the push (a :class:`~pushrecovery.push.push.PushConfig`, resolved on this
+            character, or a resolved :class:`~pushrecovery.push.push.Push`), or None for
+            quiet standing.
         config: loop options.
         variability: sensory and motor noise of the run (None or all zero: deterministic).
     """
@@ -78,10 +80,14 @@ class Simulation:
         self,
         character: Character,
         controller: Controller,
-        push: Push | None,
+        push: Push | PushConfig | None,
         config: SimConfig,
         variability: Variability | None = None,
     ):
+        if isinstance(push, PushConfig):
+            push = resolve_push(push, character)
+        elif push is not None and not isinstance(push, Push):
+            raise PushRecoveryError(f"push must be a PushConfig, a resolved Push or None, not {type(push).__name__}")
         self.character = character
         self.controller = controller
         self.push = push

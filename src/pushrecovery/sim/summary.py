@@ -3,7 +3,7 @@
 Definitions (all documented in the README's summary table):
 
 * a *step* is a foot leaving the floor for at least ``min_air`` seconds and landing at
-  least ``min_length`` metres (horizontally) from where it lifted off;
+  least ``min_length`` metres (horizontally) from where it lifted off, before a fall;
 * ``outcome``: ``diverged`` (NaN or a MuJoCo warning), else ``fell`` (a body other than a
   foot touched the floor, or the CoM dropped below the fall height), else ``stepped``
   (at least one step), else ``stood``;
@@ -101,6 +101,8 @@ def summarize(rec: Recording, events, push, rest_speed: float) -> dict:
     speed = np.hypot(rec.com_vel[after, 0], rec.com_vel[after, 1])
     disp = rec.com[-1, :2] - rec.com[k0, :2]
     steps = detect_steps(rec)
+    if events.fall_time is not None:  # a foot moving on the floor after a fall is not a step
+        steps = [s_ for s_ in steps if s_.liftoff <= events.fall_time]
     kinds = [_step_kind(rec, s_) for s_ in steps]
     if events.diverged_time is not None:
         outcome = "diverged"

@@ -18,7 +18,8 @@ Comparison, from the push onset (force above 5 % of its peak) for ``window`` sec
 * mean ± s.d. of the simulated displacement along the push, with the measured curve;
 * SPM{t} one-sample test (spm1d) of the simulated curves against the measured curve as
   the datum: H0 "the simulation's mean trajectory equals the measured one"; its
-  supra-threshold clusters are the time intervals where they differ (α = 0.05, two-tailed).
+  supra-threshold clusters are the time intervals where they differ (α = 0.05, two-tailed);
+  run on at least ``SPM_MIN_RUNS`` runs that did not fall, else not run (``spm`` None).
 """
 
 from __future__ import annotations
@@ -41,6 +42,10 @@ from pushrecovery.errors import PushRecoveryError, check_range
 from pushrecovery.validation.metrics import new_figure, spm_result
 
 SPREAD = {"angle_deg": 5.0, "height_m": 0.03, "force_scale": 0.05}  #: s.d. of the push variations
+#: fewest runs (that did not fall) the SPM test is run on: with a handful the critical t is
+#: huge (t* = 103 with 3 runs) and only the first samples, where every curve is near 0
+#: with almost no spread, can pass it, so "differ" would mean nothing
+SPM_MIN_RUNS = 10
 
 
 def simulated_trajectories(
@@ -194,7 +199,7 @@ def compare_trajectory(data_dir, trials: list[Trial], params=None, n: int = 20, 
     fell = np.array([o in ("fell", "diverged") for o in outcomes], bool)  # no recovery to compare
     kept = curves[~fell]
     spm = None
-    if kept.shape[0] >= 2 and np.ptp(kept[:, 1:], axis=0).min() > 0:
+    if kept.shape[0] >= SPM_MIN_RUNS and np.ptp(kept[:, 1:], axis=0).min() > 0:
         # from the second sample: at the onset every curve is 0 by construction (no variance)
         spm = spm_one_sample(kept[:, 1:], measured_curve[1:])
         spm["clusters"] = [(a + 1.0, b + 1.0, p) for a, b, p in spm["clusters"]]
@@ -210,6 +215,7 @@ def compare_trajectory(data_dir, trials: list[Trial], params=None, n: int = 20, 
         "outcomes": {k: outcomes.count(k) for k in sorted(set(outcomes))},
         "run_fell": fell.tolist(),
         "statistics_over": "runs that did not fall or diverge",
+        "spm_min_runs": SPM_MIN_RUNS,
         "measured_final_m": float(measured_curve[-1]),
         "simulated_final_mean_m": float(mean[-1]),
         "simulated_final_sd_m": float(kept[:, -1].std(ddof=1)) if kept.shape[0] > 1 else 0.0,

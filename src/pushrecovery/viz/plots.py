@@ -60,9 +60,14 @@ def plot_run(result, path: Path) -> None:
         ax.set_ylim(-1.05, 3.05)
         ax.legend(loc="lower right", fontsize=8)
     axes[-1].set_xlabel("time [s]")
+    fall = result.summary.get("fall_time_s")
     for a in axes:
         _shade_push(a, push)
+        if fall is not None:
+            a.axvline(fall, color="k", lw=1.5, ls=":")
         a.grid(alpha=0.3)
+    if fall is not None:
+        axes[0].text(fall, 0.98, " fall", transform=axes[0].get_xaxis_transform(), fontsize=8, va="top")
     s = result.summary
     b = result.scenario.body
     title = f"H = {b.height:.2f} m, m = {b.mass:.0f} kg — outcome: {s['outcome']}"

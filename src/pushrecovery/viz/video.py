@@ -8,6 +8,7 @@ pointing at its point of application, its length proportional to the force.
 from __future__ import annotations
 
 import math
+import warnings
 from pathlib import Path
 
 import mujoco
@@ -52,10 +53,14 @@ def render_frames(
     m = character.model
     d = mujoco.MjData(m)
     try:
-        renderer = mujoco.Renderer(m, height, width)
+        with warnings.catch_warnings():  # a GL backend that cannot start warns before it fails
+            warnings.simplefilter("ignore")
+            renderer = mujoco.Renderer(m, height, width)
     except Exception as exc:
+        first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]  # one line
         raise PushRecoveryError(
-            f"offscreen rendering failed ({exc}); install Mesa (make sysdeps) or set MUJOCO_GL=osmesa"
+            f"offscreen rendering failed ({first}); install Mesa (make sysdeps) and use MUJOCO_GL=egl or osmesa"
+            ", or leave the video out (--no-video)"
         ) from None
     try:
         renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
@@ -203,6 +208,14 @@ def render_video(
     """Write an H.264 MP4 of the run to ``path``; return the number of frames."""
     import imageio_ffmpeg
 
+    frames = render_frames(
+        character, rec, push=push, fps=fps, width=width, height=height, progress=progress, decorate=decorate
+    )
+    # the first frame before the writer starts: a renderer that cannot start is then the
+    # one error, not followed by ffmpeg's complaint about a video without frames
+    first = next(frames, None)
+    if first is None:
+        raise PushRecoveryError("the run has no frame to render")
     writer = imageio_ffmpeg.write_frames(
         str(path),
         (width, height),
@@ -216,11 +229,12 @@ def render_video(
     writer.send(None)
     n = 0
     try:
-        for frame in render_frames(
-            character, rec, push=push, fps=fps, width=width, height=height, progress=progress, decorate=decorate
-        ):
+        writer.send(np.ascontiguousarray(first))
+        n = 1
+        for frame in frames:
             writer.send(np.ascontiguousarray(frame))
             n += 1
     finally:
+        frames.close()
         writer.close()
     return n
