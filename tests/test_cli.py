@@ -624,9 +624,10 @@ def test_a_run_into_a_folder_of_the_users_own_files_removes_none(tmp_path):
     out.mkdir()
     (out / "video.mp4").write_text("my video\n")
     (out / "plot.png").write_text("my plot\n")
-    rc, _, err = run_cli(sim_args(out, *FAST, "--no-video", "--no-plots"))
-    assert rc == 0, err
-    assert (out / "video.mp4").read_text() == "my video\n" and (out / "plot.png").read_text() == "my plot\n"
+    for _ in range(2):  # and the second run does not take them for the first one's
+        rc, _, err = run_cli(sim_args(out, *FAST, "--no-video", "--no-plots"))
+        assert rc == 0, err
+        assert (out / "video.mp4").read_text() == "my video\n" and (out / "plot.png").read_text() == "my plot\n"
     assert (out / "summary.json").is_file() and (out / ".pushrecovery").is_file()
 
 
@@ -641,6 +642,16 @@ def test_a_folder_where_an_output_file_goes_replaces_nothing(tmp_path):
     rc, _, err = run_cli(sim_args(out, *FAST, "--no-video", "--force", "30"))
     assert rc == 2 and err.count("\n") == 1 and "plot.png" in err and "nothing was replaced" in err, err
     assert (out / "summary.json").read_bytes() == before
+
+
+def test_a_link_to_the_root_or_a_path_through_it_is_refused_as_the_root(tmp_path):
+    from pushrecovery.errors import PushRecoveryError
+    from pushrecovery.io.run_folder import check_writable
+
+    (tmp_path / "root").symlink_to("/")
+    for out in (tmp_path / "root", Path("/tmp/..")):
+        with pytest.raises(PushRecoveryError, match="is the root of the file system"):
+            check_writable(out)
 
 
 @pytest.mark.parametrize("where", ["", "/"])

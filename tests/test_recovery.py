@@ -395,3 +395,45 @@ def test_a_step_delay_lifts_the_foot_that_long_after_the_decision(character):
     assert late.summary["outcome"] == "stepped" and late.summary["n_steps"] >= 1
     # the body moves faster by its lift-off than the paper's controller lets it
     assert late.summary["peak_com_speed_before_step_m_s"] > ref.summary["peak_com_speed_before_step_m_s"]
+
+
+def test_no_step_is_counted_after_a_fall(character):
+    """Feet that move on the floor after the fall are not steps (the summary's steps all
+    lift off before the fall time)."""
+    r = _run(135.0, dict(force=500.0, duration=0.5), character)
+    s = r.summary
+    assert s["outcome"] == "fell" and s["fall_time_s"] is not None
+    assert s["n_steps"] == len(s["steps"]) >= 1
+    assert all(st["liftoff_s"] <= s["fall_time_s"] for st in s["steps"])
+    from pushrecovery.sim.summary import detect_steps
+
+    assert len(detect_steps(r.recording)) > s["n_steps"]  # the recording has later foot moves
+
+
+def test_a_standing_run_after_a_recovery_one_has_the_bodys_sole_friction():
+    """The recovery controller sets the soles' friction from S on the character's model; a
+    standing controller built on the same character sets them back to the body's."""
+    from pushrecovery.control.standing import StandingController
+    from pushrecovery.params import ModelParams
+
+    ch = make_character(BodyConfig(friction=0.8))
+    make_controller(Scenario(params=ModelParams(S=0.75)), ch)
+    assert ch.model.geom_friction[ch.foot_geoms[0], 0] == pytest.approx(0.4)
+    StandingController(ch)
+    assert ch.model.geom_friction[ch.foot_geoms, 0] == pytest.approx([0.8, 0.8])
+
+
+def test_the_low_level_simulation_takes_a_push_config(character):
+    """Simulation resolves a PushConfig on its character as given (no a_PUSH gain), and
+    refuses anything that is not a push."""
+    from pushrecovery.control.recovery import RecoveryController
+    from pushrecovery.errors import PushRecoveryError
+    from pushrecovery.params import default_params
+    from pushrecovery.push.push import resolve_push
+    from pushrecovery.sim import Simulation
+
+    cfg = PushConfig(force=60.0, duration=0.3)
+    sim = Simulation(character, RecoveryController(character, default_params()), cfg, SimConfig(duration=1.5))
+    assert sim.push.peak == pytest.approx(resolve_push(cfg, character).peak) == pytest.approx(60.0)
+    with pytest.raises(PushRecoveryError, match="push must be a PushConfig, a resolved Push or None, not str"):
+        Simulation(character, RecoveryController(character, default_params()), "60 N", SimConfig())

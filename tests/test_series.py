@@ -192,3 +192,15 @@ def test_series_files_that_do_not_fit_together_are_refused(tmp_path):
     (tmp_path / "trial_force.csv").write_text(",".join(["0"] * 20 + ["50"] * 40) + "\n")
     # they fit, but no trial of the list has that push (50 N, 10 N·s): none gets the series
     assert attach_series([t], tmp_path)[0].series is None
+
+
+def test_a_series_name_that_is_a_folder_is_an_error(tmp_path):
+    """A folder named like a series file is not 'no series here'."""
+    from pushrecovery.data.series import COM_FILE, FORCE_FILE, has_series
+    from pushrecovery.errors import PushRecoveryError
+
+    (tmp_path / COM_FILE).write_text("0\n")
+    (tmp_path / FORCE_FILE).mkdir()
+    with pytest.raises(PushRecoveryError, match=f"{FORCE_FILE}: is not a file"):
+        has_series(tmp_path)
+    assert not has_series(tmp_path / "elsewhere")

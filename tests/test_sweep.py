@@ -155,17 +155,19 @@ def test_a_sweep_description_that_is_not_an_object_is_named(tmp_path, text):
         run_sweep(SPEC, out, workers=1, progress=False)
 
 
-def test_a_sweep_csv_of_another_kind_is_refused_before_any_cell_runs(tmp_path, monkeypatch):
-    """A sweep.csv with a foreign header is not appended to (that mixed two tables)."""
+@pytest.mark.parametrize("header", ["a,b,c", "seed,force_N,duration_s"])
+def test_a_sweep_csv_of_another_kind_is_refused_before_any_cell_runs(tmp_path, monkeypatch, header):
+    """A sweep.csv with a foreign header, or the sweep's columns in another order, is not
+    appended to (that mixed two tables)."""
     from pushrecovery.analysis import sweep
 
     out = tmp_path / "map"
     out.mkdir()
-    (out / "sweep.csv").write_text("a,b,c\n")
+    (out / "sweep.csv").write_text(header + "\n")
     monkeypatch.setattr(sweep, "_map", lambda *a, **k: pytest.fail("a cell was simulated"))
-    with pytest.raises(PushRecoveryError, match=r"sweep.csv: its header \('a,b,c'\) is not a sweep's"):
+    with pytest.raises(PushRecoveryError, match=rf"sweep.csv: its header \('{header}'\) is not a sweep's"):
         run_sweep(SPEC, out, workers=1, progress=False)
-    assert (out / "sweep.csv").read_text() == "a,b,c\n"
+    assert (out / "sweep.csv").read_text() == header + "\n"
 
 
 @pytest.mark.parametrize("kind", ["dangling", "loop", "long"])

@@ -96,25 +96,33 @@ def test_a_write_that_fails_leaves_the_folder_as_it_was(results, tmp_path, monke
 def test_an_earlier_validations_figures_do_not_stay(results, tmp_path):
     """A trajectory figure or torque surface of an earlier validation in the folder,
     which this one does not draw, is removed; other files stay."""
+    from pushrecovery.io.run_folder import MARKER
+
     out = tmp_path / "val"
-    write_validation(out, results, summarize(results, default_params()), [])  # the earlier validation
+    write_validation(out, results, summarize(results, default_params()), [])
+    # an earlier validation that also drew these two (its marker lists them)
     for name in ("trajectory.png", "torque_old_exertion.png", "mine.txt"):
         (out / name).write_text("earlier\n")
+    marker = json.loads((out / MARKER).read_text())
+    marker["files"] += ["trajectory.png", "torque_old_exertion.png"]
+    (out / MARKER).write_text(json.dumps(marker))
     write_validation(out, results, summarize(results, default_params()), [])
     names = {p.name for p in out.iterdir()}
     assert "mine.txt" in names and "trials.csv" in names
     assert "trajectory.png" not in names and "torque_old_exertion.png" not in names
 
 
-def test_a_folder_pushrecovery_did_not_write_keeps_its_files(results, tmp_path):
-    """Files named like a validation's figures in a folder of the user's own stay."""
+def test_files_no_earlier_run_wrote_are_kept_run_after_run(results, tmp_path):
+    """Files named like a validation's figures that pushrecovery did not write stay, in a
+    folder of the user's own and after any number of validations into it."""
     out = tmp_path / "val"
     out.mkdir()
     for name in ("trajectory.png", "torque_my_analysis.png"):
         (out / name).write_text("mine\n")
-    write_validation(out, results, summarize(results, default_params()), [])
-    assert (out / "trajectory.png").read_text() == "mine\n"
-    assert (out / "torque_my_analysis.png").read_text() == "mine\n"
+    for _ in range(2):
+        write_validation(out, results, summarize(results, default_params()), [])
+        assert (out / "trajectory.png").read_text() == "mine\n"
+        assert (out / "torque_my_analysis.png").read_text() == "mine\n"
 
 
 def test_parallel_equals_serial(results):

@@ -168,6 +168,8 @@ class Result:
         """Write the run folder (see :func:`pushrecovery.io.run_folder.write_run`)."""
         from pushrecovery.io.run_folder import write_run
 
+        if not str(out).strip():  # Path("") would be the current folder
+            raise PushRecoveryError("the output folder is empty: give a folder path")
         return write_run(self, Path(out), output or OutputConfig(), progress=progress)
 
 

@@ -214,9 +214,9 @@ def _read_done(
     grid = None if cells is None else set(cells)
     with csv_path.open(newline="") as fh:
         reader = csv.DictReader(fh)
-        names = set(reader.fieldnames or ())
-        if reader.fieldnames is not None and not ({"force_N", "duration_s", "seed"} <= names <= set(COLUMNS)):
-            # (an older sweep's header may lack columns added since: it resumes)
+        # rows are appended under the file's header with this version's columns: any
+        # other header (another table, or columns in another order) would mix them
+        if reader.fieldnames is not None and list(reader.fieldnames) != list(COLUMNS):
             shown = ",".join(reader.fieldnames)
             raise PushRecoveryError(
                 f"{csv_path}: its header ({shown[:80]!r}) is not a sweep's ({','.join(COLUMNS[:4])},...): the file does "

@@ -619,7 +619,7 @@ def _report(out: Path, s: dict, rejected) -> None:
     else:
         spm = tr["spm"]
         verdict = (
-            f"not run (it needs at least {tr.get('spm_min_runs', 2)} runs that did not fall)"
+            f"not run (it needs at least {tr.get('spm_min_runs', 2)} runs that did not fall, and curves with a spread)"
             if spm is None
             else ("differ" if spm["h0_rejected"] else "no difference found")
         )

@@ -29,6 +29,9 @@ class StandingController(Controller):
     def __init__(self, character: Character, gravity_compensation: bool = True):
         self.character = character
         m = character.model
+        # the soles at the body's own friction (a recovery controller built on the same
+        # character before may have set them from its stickiness S)
+        m.geom_friction[character.foot_geoms, 0] = character.body.friction
         upper = [m.body(n).id for n in names.UPPER_BODY]
         self.gravity = GravityCompensation(m, upper, character.dadr) if gravity_compensation else None
         if self.gravity is not None:

@@ -71,8 +71,13 @@ class MeasuredTrajectory:
 
 
 def has_series(data_dir: str | Path) -> bool:
-    """True when ``data_dir`` holds both the CoM and the force series."""
+    """True when ``data_dir`` holds both the CoM and the force series (a folder or other
+    non-file by one of their names is an error, not a folder without series)."""
     root = Path(data_dir)
+    for name in (COM_FILE, FORCE_FILE):
+        p = root / name
+        if p.exists() and not p.is_file():
+            raise PushRecoveryError(f"{p}: is not a file (the measured series are CSV files)")
     return (root / COM_FILE).is_file() and (root / FORCE_FILE).is_file()
 
 

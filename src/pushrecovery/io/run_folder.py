@@ -11,6 +11,7 @@ use for their outputs too).
 from __future__ import annotations
 
 import contextlib
+import fnmatch
 import json
 import os
 import shutil
@@ -21,18 +22,30 @@ from pathlib import Path
 from pushrecovery.errors import PushRecoveryError
 
 RUN_FILES = ("summary.json", "trajectory.csv", "model.xml", "plot.png", "video.mp4")
-#: hidden file that marks a folder written by pushrecovery: only in such a folder are an
-#: earlier run's outputs that this run does not write again removed
+#: hidden file (JSON) that lists the outputs pushrecovery wrote into a folder: of the files
+#: a run does not write again, only those it lists are removed (never a file of the user's)
 MARKER = ".pushrecovery"
+
+
+def _marked(out: Path) -> set[str]:
+    """The output names the folder's marker lists (none without a readable marker)."""
+    try:
+        data = json.loads((out / MARKER).read_text())
+        names = data.get("files", []) if isinstance(data, dict) else []
+        return {n for n in names if isinstance(n, str) and "/" not in n and n not in (MARKER, "", ".", "..")}
+    except (OSError, ValueError):
+        return set()
 
 
 def check_writable(out: Path) -> None:
     """Fail early, with one line, if ``out`` cannot be created or written (or is the
     root of a file system, which no run should fill)."""
     try:
-        if str(out) == "":
-            raise PushRecoveryError("output folder '' is empty: give a folder path")
-        if out.absolute() == Path(out.absolute().anchor):
+        try:
+            real = out.resolve()
+        except RuntimeError:  # a loop of links
+            raise PushRecoveryError(f"output folder {str(out)!r} is a loop of symbolic links") from None
+        if real == Path(real.anchor):
             raise PushRecoveryError(f"output folder {str(out)!r} is the root of the file system: give a folder in it")
         if out.exists() and not out.is_dir():
             raise PushRecoveryError(f"output folder {str(out)!r} exists and is not a folder")
@@ -76,10 +89,10 @@ def staged_output(out: Path, keep_folder: bool = False, owned: tuple[str, ...] =
     into ``out`` only when the block ends without an error, and only after every
     destination has been checked (a folder or other non-file where a file goes is an
     error naming it, before anything is replaced). In a folder that pushrecovery wrote
-    before (it holds the hidden :data:`MARKER` file), files that match one of the glob
-    patterns ``owned`` (the outputs of an earlier run of the same kind) and that this run
-    did not write are removed then, so that an old figure or video never sits beside the
-    new results; in any other folder nothing but this run's own files is touched. Any
+    before, the files its hidden :data:`MARKER` lists that match one of the glob patterns
+    ``owned`` (the outputs of an earlier run of the same kind) and that this run did not
+    write are removed then, so that an old figure or video never sits beside the new
+    results; no other file is touched, and the marker then lists this run's files. Any
     :class:`OSError` (a full disk, a folder that ``os.access`` said was writable and is
     not) becomes a one-line :class:`~pushrecovery.errors.PushRecoveryError` that names
     ``out``; the temporary folder is removed, and so is ``out`` itself if this call
@@ -88,14 +101,18 @@ def staged_output(out: Path, keep_folder: bool = False, owned: tuple[str, ...] =
     created = make_folder(out)
     ok = False
     try:
-        ours = (out / MARKER).is_file()
+        earlier = _marked(out)
         tmp = Path(tempfile.mkdtemp(prefix=".partial-", dir=out))
     except OSError as exc:
         raise PushRecoveryError(f"output folder {str(out)!r} cannot be written: {exc.strerror or exc}") from None
     try:
         yield tmp
-        (tmp / MARKER).write_text("written by pushrecovery: its outputs here are replaced by the next run's\n")
         written = set(os.listdir(tmp))
+        # the outputs here are pushrecovery's: this run's, and those an earlier run wrote
+        # that this one leaves (a checkpoint), so that the next run may replace them
+        kept = {n for n in earlier if (out / n).is_file() and not any(fnmatch.fnmatch(n, p) for p in owned)}
+        (tmp / MARKER).write_text(json.dumps({"written_by": "pushrecovery", "files": sorted(written | kept)}) + "\n")
+        written.add(MARKER)
         for name in sorted(written):
             dest = out / name
             if dest.exists() and not dest.is_file():
@@ -105,11 +122,10 @@ def staged_output(out: Path, keep_folder: bool = False, owned: tuple[str, ...] =
                 )
         for name in sorted(written):
             os.replace(tmp / name, out / name)
-        if ours:
-            for pattern in owned:
-                for old in out.glob(pattern):
-                    if old.name not in written and old.is_file():
-                        old.unlink()
+        for name in sorted(earlier - written):
+            old = out / name
+            if any(fnmatch.fnmatch(name, p) for p in owned) and old.is_file() and not old.is_symlink():
+                old.unlink()
         ok = True
     except OSError as exc:
         raise PushRecoveryError(f"output folder {str(out)!r} cannot be written: {exc.strerror or exc}") from None

@@ -70,8 +70,9 @@ class Simulation:
         character: built character (its model is not modified).
         controller: gives a :class:`~pushrecovery.control.base.Command` each tick.
         push: the push (a :class:`~pushrecovery.push.push.PushConfig`, resolved on this
-            character, or a resolved :class:`~pushrecovery.push.push.Push`), or None for
-            quiet standing.
+            character as given: :func:`pushrecovery.api.simulate` also scales it by the
+            parameters' a_PUSH, this does not; or a resolved
+            :class:`~pushrecovery.push.push.Push`), or None for quiet standing.
         config: loop options.
         variability: sensory and motor noise of the run (None or all zero: deterministic).
     """

@@ -3,7 +3,8 @@
 Definitions (all documented in the README's summary table):
 
 * a *step* is a foot leaving the floor for at least ``min_air`` seconds and landing at
-  least ``min_length`` metres (horizontally) from where it lifted off, before a fall;
+  least ``min_length`` metres (horizontally) from where it lifted off, lifted off before
+  any fall (a foot moving on the floor after a fall is not a step);
 * ``outcome``: ``diverged`` (NaN or a MuJoCo warning), else ``fell`` (a body other than a
   foot touched the floor, or the CoM dropped below the fall height), else ``stepped``
   (at least one step), else ``stood``;

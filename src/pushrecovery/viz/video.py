@@ -216,6 +216,14 @@ def render_video(
     first = next(frames, None)
     if first is None:
         raise PushRecoveryError("the run has no frame to render")
+    try:  # from here the renderer is open: closed whatever happens
+        return _encode(imageio_ffmpeg, frames, first, path, fps, width, height)
+    finally:
+        frames.close()
+
+
+def _encode(imageio_ffmpeg, frames, first, path: Path, fps: float, width: int, height: int) -> int:
+    """Send ``first`` and the rest of ``frames`` to an H.264 MP4 at ``path``; frame count."""
     writer = imageio_ffmpeg.write_frames(
         str(path),
         (width, height),
@@ -235,6 +243,5 @@ def render_video(
             writer.send(np.ascontiguousarray(frame))
             n += 1
     finally:
-        frames.close()
         writer.close()
     return n
