@@ -31,7 +31,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-from trial_check import add_set_arguments, params_and_trials  # noqa: E402
+from trial_check import add_set_arguments, params_and_trials, set_label  # noqa: E402
 
 from pushrecovery.api import simulate_many  # noqa: E402
 from pushrecovery.body.joints import DOFS  # noqa: E402
@@ -90,7 +90,7 @@ def main(argv: list[str] | None = None) -> int:
         rows = [m for chunk in p.map(_chunk, jobs) for m in chunk]
     wall = time.perf_counter() - t0
     falls = sum(r["fell"] for r in rows)
-    print(f"{' '.join(a.overrides) or '(shipped)'}: {len(rows)} high-intensity trials, {falls} falls, {wall:.0f} s")
+    print(f"{set_label(a)}: {len(rows)} high-intensity trials, {falls} falls, {wall:.0f} s")
     for label, group in (("stepped", True), ("no step", False)):
         g = [r for r in rows if r["stepped"] == group and not r["fell"]]
         if not g:

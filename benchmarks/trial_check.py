@@ -41,6 +41,11 @@ def add_set_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("overrides", nargs="*", help="NAME=VALUE parameter overrides")
 
 
+def set_label(a: argparse.Namespace) -> str:
+    """What the parsed arguments ran: the parameter file (or the shipped set) and overrides."""
+    return " ".join([a.params or "(shipped)", *a.overrides])
+
+
 def params_and_trials(a: argparse.Namespace):
     """The parameter set (``--params`` with the ``NAME=VALUE`` overrides) and the trials
     (``--trials``) a benchmark's parsed arguments name."""
@@ -74,7 +79,7 @@ def main(argv: list[str] | None = None) -> int:
     st, fd = s["step_trigger"], s["final_displacement"]
     both = [r for r in rows if r["measured_step"] and r["simulated_step"]]
     who = "held-out subjects " + ",".join(sorted(held)) if a.held_out else "calibration subjects"
-    print(f"{' '.join(a.overrides) or '(shipped)'}: {len(rows)} trials of the {who}, {wall:.0f} s")
+    print(f"{set_label(a)}: {len(rows)} trials of the {who}, {wall:.0f} s")
     print(
         f"  step trigger acc {st['accuracy']:.3f} sens {st['sensitivity']:.3f} prec {st['precision']:.3f}"
         f" | displacement MAE {fd['mae_m']:.3f} m r {fd['corr']:.3f} | peak speed MAE {s['peak_speed']['mae_m_s']:.3f}"
