@@ -225,3 +225,8 @@ def test_a_seed_out_of_range_is_a_one_line_error(tmp_path, seed):
     rc, stdout, err = run_cli(argv)
     assert rc == 2 and stdout == "" and err.count("\n") == 1, err
     assert "0 to 4294967295" in err and not out.exists()
+
+
+def test_a_weight_that_would_overflow_the_cost_is_refused(tmp_path):
+    rc, _, err = run_cli(["calibrate", "--weights", "w_step=1e308", "--out", tmp_path / "x"])
+    assert rc == 2 and "at most 1e+06" in err and not (tmp_path / "x").exists(), err

@@ -691,3 +691,44 @@ def test_empty_arguments_are_errors_not_defaults(tmp_path, argv, fragment):
     rc, _, err = run_cli([*argv, "--out", tmp_path / "o", "--quiet"])
     assert rc == 2 and err.count("\n") == 1 and fragment in err, err
     assert not (tmp_path / "o").exists()
+
+
+def test_a_file_pushrecovery_did_not_write_is_not_overwritten(tmp_path):
+    """A summary.json of the user's own where a run writes one: refused, untouched."""
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "summary.json").write_text("my notes\n")
+    (out / "model.xml").write_text("my model\n")
+    rc, _, err = run_cli(sim_args(out, *FAST, "--no-video", "--no-plots"))
+    assert rc == 2 and err.count("\n") == 1 and "pushrecovery did not write it" in err, err
+    assert (out / "summary.json").read_text() == "my notes\n" and not (out / "trajectory.csv").exists()
+
+
+@pytest.mark.parametrize("kind", ["fifo", "deep"])
+def test_a_strange_marker_is_no_list_and_no_hang(tmp_path, kind):
+    from pushrecovery.io.run_folder import MARKER, _marked
+
+    (tmp_path / "f").mkdir()
+    if kind == "fifo":
+        os.mkfifo(tmp_path / "f" / MARKER)
+    else:
+        (tmp_path / "f" / MARKER).write_text("[" * 100_000)
+    assert _marked(tmp_path / "f") == set()
+
+
+@pytest.mark.parametrize("name", ["m/", "a" * 300 + ".xml", "a" * 300 + "/m.xml"])
+def test_model_paths_that_are_folders_or_too_long_are_one_line_errors(tmp_path, name):
+    rc, _, err = run_cli(["model", "--out", f"{tmp_path}/{name}"])
+    assert rc == 2 and err.count("\n") == 1, err
+
+
+def test_a_run_folder_of_an_older_version_is_reused(tmp_path):
+    """A folder without the marker that holds a pushrecovery summary (an older version's
+    run) is rerun into as before: its outputs replaced, its stale video removed."""
+    out = tmp_path / "old"
+    rc, _, err = run_cli(sim_args(out, *FAST, "--no-plots"))
+    assert rc == 0, err
+    (out / ".pushrecovery").unlink()
+    rc, _, err = run_cli(sim_args(out, *FAST, "--no-video", "--no-plots", "--force", "30"))
+    assert rc == 0, err
+    assert not (out / "video.mp4").exists() and (out / ".pushrecovery").is_file()

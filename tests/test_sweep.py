@@ -276,3 +276,10 @@ def test_a_sweep_folder_of_a_version_without_a_new_parameter_resumes(tmp_path):
     changed = SweepSpec(SPEC.forces, SPEC.durations, params=dataclasses.replace(SPEC.params, step_delay=0.1))
     with pytest.raises(PushRecoveryError, match="holds a different sweep"):
         run_sweep(changed, out, workers=1, progress=False)
+
+
+def test_a_step_too_small_to_count_is_a_one_line_error():
+    with pytest.raises(PushRecoveryError, match="is not a range"):
+        parse_range("0:5000:1e-320", "--forces")
+    with pytest.raises(PushRecoveryError, match=r"has 1e\+300 values"):
+        parse_range("0:1:1e-300", "--forces")

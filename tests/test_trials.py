@@ -471,3 +471,15 @@ def test_a_negative_trajectory_run_count_is_refused_before_any_simulation(tmp_pa
     rc, stdout, err = run_cli(["validate", "--trials", path, "--trajectory-runs", "-1", "--out", tmp_path / "v"])
     assert rc == 2 and err.count("\n") == 1 and "--trajectory-runs -1" in err, err
     assert not (tmp_path / "v").exists()
+
+
+@pytest.mark.parametrize("command", ["validate", "calibrate"])
+def test_an_output_path_that_leads_into_the_data_folder_is_refused(tmp_path, command):
+    """--out data/new/.. does not exist yet but is the data folder once made."""
+    from conftest import run_cli
+
+    path = write_table(tmp_path / "trials.csv", SYNTH)
+    before = path.read_bytes()
+    rc, _, err = run_cli([command, "--trials", tmp_path, "--out", f"{tmp_path}/new/..", "--quiet"])
+    assert rc == 2 and err.count("\n") == 1 and "is the trial data's folder" in err, err
+    assert path.read_bytes() == before

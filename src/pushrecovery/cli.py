@@ -67,6 +67,10 @@ PARAMS_HELP = (
 #: ``--bounds`` widens it. Left to 0.2-3, CMA-ES at the paper's budget took it to 0.59 and
 #: generalised badly (BENCHMARKS.md, session 5).
 CALIBRATE_DEFAULT_BOUNDS = {"a_PUSH": (0.8, 1.25)}
+#: most varied simulations of the series trial validate draws (20 by default)
+MAX_TRAJECTORY_RUNS = 1000
+#: largest calibration cost weight (a larger one makes the cost overflow to inf)
+MAX_WEIGHT = 1e6
 
 
 def _named_items(text: str, flag: str, form: str, example: str, allowed, what: str):
@@ -119,6 +123,8 @@ def _parse_weights(text: str, weights):
             over[name] = float(value)
         except ValueError:
             raise PushRecoveryError(f"--weights {item!r}: VALUE must be a number") from None
+        if not over[name] <= MAX_WEIGHT:  # NaN too
+            raise PushRecoveryError(f"--weights {item!r}: VALUE must be at most {MAX_WEIGHT:g}")
     return dataclasses.replace(weights, **over)
 
 
@@ -426,7 +432,8 @@ def _out_apart_from_data(out: Path, data: Path) -> None:
         table = (data / "trials.csv") if data.is_dir() else data
         folders.add(table.resolve(strict=True).parent)
     for folder in folders:
-        if out.exists() and folder.exists() and os.path.samefile(out, folder):
+        # by real path: an --out that does not exist yet may still lead there (data/new/..)
+        if folder.exists() and os.path.realpath(out) == os.path.realpath(folder):
             raise PushRecoveryError(
                 f"output folder {str(out)!r} is the trial data's folder {str(folder)!r}: give --out another folder"
             )
@@ -462,8 +469,8 @@ def _cmd_validate(args) -> int:
     out = Path(args.out)
     check_writable(out)
     _out_apart_from_data(out, path)
-    if args.trajectory_runs < 0:
-        raise PushRecoveryError(f"--trajectory-runs {args.trajectory_runs}: must be 0 (off) or more")
+    if not 0 <= args.trajectory_runs <= MAX_TRAJECTORY_RUNS:
+        raise PushRecoveryError(f"--trajectory-runs {args.trajectory_runs}: must be 0 (off) to {MAX_TRAJECTORY_RUNS}")
     import time
 
     t0 = time.perf_counter()
@@ -666,11 +673,17 @@ def _cmd_model(args) -> int:
 
     fields = {"height": args.height, "mass": args.mass, "friction": args.friction, "leg_contact": args.leg_contact}
     body = dataclass_from_mapping(BodyConfig, {k: v for k, v in fields.items() if v is not None}, "the options")
+    if args.out.endswith(os.sep):
+        raise PushRecoveryError(f"--out {args.out!r} names a folder: give the model file's path (e.g. model.xml)")
     out = Path(args.out)
     from pushrecovery.io.run_folder import _first_existing_parent, write_file_atomic
 
-    parent = out.parent if out.parent.exists() else _first_existing_parent(out.parent)
-    if out.is_dir() or not parent.is_dir() or not os.access(parent, os.W_OK):
+    try:
+        parent = out.parent if out.parent.exists() else _first_existing_parent(out.parent)
+        usable = not out.is_dir() and parent.is_dir() and os.access(parent, os.W_OK)
+    except OSError as exc:  # a name too long
+        raise PushRecoveryError(f"cannot write model file {str(out)[:80]!r}: {exc.strerror or exc}") from None
+    if not usable:
         raise PushRecoveryError(f"cannot write model file {str(out)!r}: its folder is missing or not writable")
     write_file_atomic(out, model_xml(body).encode(), "model file")
     print(f"wrote {out}")

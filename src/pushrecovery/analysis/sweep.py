@@ -63,7 +63,8 @@ def parse_range(text: str, name: str) -> list[float]:
             n = int(math.floor((b - a) / c + 1e-9)) + 1
             if n > MAX_RANGE_VALUES:
                 raise PushRecoveryError(
-                    f"{name} {text!r} has {n} values: at most {MAX_RANGE_VALUES} (a larger step, or a shorter range)"
+                    f"{name} {text!r} has {n if n < 10**12 else f'{float(n):.3g}'} values: at most {MAX_RANGE_VALUES} "
+                    "(a larger step, or a shorter range)"
                 )
             return [round(a + i * c, 10) for i in range(n)]
         vals = [float(x) for x in text.split(",") if x.strip()]
@@ -77,7 +78,7 @@ def parse_range(text: str, name: str) -> list[float]:
         return vals
     except PushRecoveryError:
         raise
-    except ValueError:
+    except (ValueError, OverflowError):  # OverflowError: a step so small the count is infinite
         raise PushRecoveryError(
             f"{name} {text!r} is not a range: give start:stop:step with step > 0 and stop >= start, "
             "or a comma-separated list of numbers"

@@ -25,16 +25,41 @@ RUN_FILES = ("summary.json", "trajectory.csv", "model.xml", "plot.png", "video.m
 #: hidden file (JSON) that lists the outputs pushrecovery wrote into a folder: of the files
 #: a run does not write again, only those it lists are removed (never a file of the user's)
 MARKER = ".pushrecovery"
+MARKER_MAX_BYTES = 1_000_000
 
 
 def _marked(out: Path) -> set[str]:
     """The output names the folder's marker lists (none without a readable marker)."""
+    p = out / MARKER
     try:
-        data = json.loads((out / MARKER).read_text())
+        if not p.is_file() or p.stat().st_size > MARKER_MAX_BYTES:  # a pipe would block
+            return set()
+        data = json.loads(p.read_text())
         names = data.get("files", []) if isinstance(data, dict) else []
         return {n for n in names if isinstance(n, str) and "/" not in n and n not in (MARKER, "", ".", "..")}
-    except (OSError, ValueError):
+    except (OSError, ValueError, RecursionError):
         return set()
+
+
+def _legacy_run_folder(out: Path) -> bool:
+    """A folder an older version wrote (no marker yet): it holds a run summary, a
+    validation or a calibration record of pushrecovery's (read for their keys)."""
+    if (out / MARKER).exists():
+        return False
+    for name, keys in (
+        ("summary.json", ("outcome", "inputs")),
+        ("validation.json", ("n_trials", "step_trigger")),
+        ("calibration.json", ("optimizer", "names")),
+    ):
+        p = out / name
+        try:
+            if p.is_file() and p.stat().st_size < 10_000_000:
+                data = json.loads(p.read_text())
+                if isinstance(data, dict) and all(k in data for k in keys):
+                    return True
+        except (OSError, ValueError, RecursionError):
+            continue
+    return False
 
 
 def check_writable(out: Path) -> None:
@@ -102,6 +127,10 @@ def staged_output(out: Path, keep_folder: bool = False, owned: tuple[str, ...] =
     ok = False
     try:
         earlier = _marked(out)
+        if _legacy_run_folder(out):  # an older version's outputs: its files as it named them
+            earlier = {p.name for pattern in owned for p in out.glob(pattern) if p.is_file()}
+        if (out / MARKER).exists() and not (out / MARKER).is_file():
+            raise PushRecoveryError(f"{str(out / MARKER)!r} is not a file: use another output folder")
         tmp = Path(tempfile.mkdtemp(prefix=".partial-", dir=out))
     except OSError as exc:
         raise PushRecoveryError(f"output folder {str(out)!r} cannot be written: {exc.strerror or exc}") from None
@@ -120,6 +149,11 @@ def staged_output(out: Path, keep_folder: bool = False, owned: tuple[str, ...] =
                     f"cannot write {str(dest)!r}: it is not a regular file (a folder, a pipe or a device); "
                     "nothing was replaced"
                 )
+            if name != MARKER and dest.exists() and name not in earlier:
+                raise PushRecoveryError(
+                    f"{str(dest)!r} exists and pushrecovery did not write it: move it, or use another output "
+                    "folder; nothing was replaced"
+                )
         for name in sorted(written):
             os.replace(tmp / name, out / name)
         for name in sorted(earlier - written):
@@ -135,6 +169,14 @@ def staged_output(out: Path, keep_folder: bool = False, owned: tuple[str, ...] =
             shutil.rmtree(out, ignore_errors=True)
 
 
+def _check_destination(path: Path, what: str) -> None:
+    """Touch ``path`` and its folder once, so that a name the system refuses (too long)
+    raises here, as an :class:`OSError`, before anything is written."""
+    path.is_symlink()
+    path.exists()
+    _first_existing_parent(path.parent)
+
+
 def write_file_atomic(path: Path, data: bytes, what: str = "file") -> None:
     """Replace ``path`` by ``data`` in one step (a hidden temporary file beside it, synced,
     then renamed): a failed write (a full disk, a folder that ``os.access`` said was
@@ -147,6 +189,10 @@ def write_file_atomic(path: Path, data: bytes, what: str = "file") -> None:
     usual ones (0666 less the umask) if there was none.
     """
     path = Path(path)
+    try:
+        _check_destination(path, what)
+    except OSError as exc:  # a name too long
+        raise PushRecoveryError(f"cannot write {what} {str(path)[:80]!r}: {exc.strerror or exc}") from None
     if path.is_symlink():
         try:
             path = path.resolve(strict=False)
