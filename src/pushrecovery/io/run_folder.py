@@ -28,17 +28,25 @@ MARKER = ".pushrecovery"
 MARKER_MAX_BYTES = 1_000_000
 
 
+def _json_object(p: Path, limit: int) -> dict | None:
+    """The JSON object in the regular file ``p`` of at most ``limit`` bytes, else None (no
+    such file, a pipe, which would block, too large, or not a JSON object)."""
+    try:
+        if not p.is_file() or p.stat().st_size > limit:
+            return None
+        data = json.loads(p.read_text())
+    except (OSError, ValueError, RecursionError):
+        return None
+    return data if isinstance(data, dict) else None
+
+
 def _marked(out: Path) -> set[str]:
     """The output names the folder's marker lists (none without a readable marker)."""
-    p = out / MARKER
-    try:
-        if not p.is_file() or p.stat().st_size > MARKER_MAX_BYTES:  # a pipe would block
-            return set()
-        data = json.loads(p.read_text())
-        names = data.get("files", []) if isinstance(data, dict) else []
-        return {n for n in names if isinstance(n, str) and "/" not in n and n not in (MARKER, "", ".", "..")}
-    except (OSError, ValueError, RecursionError):
+    data = _json_object(out / MARKER, MARKER_MAX_BYTES) or {}
+    names = data.get("files", [])
+    if not isinstance(names, list):
         return set()
+    return {n for n in names if isinstance(n, str) and "/" not in n and n not in (MARKER, "", ".", "..")}
 
 
 def _legacy_run_folder(out: Path) -> bool:
@@ -51,14 +59,9 @@ def _legacy_run_folder(out: Path) -> bool:
         ("validation.json", ("n_trials", "step_trigger")),
         ("calibration.json", ("optimizer", "names")),
     ):
-        p = out / name
-        try:
-            if p.is_file() and p.stat().st_size < 10_000_000:
-                data = json.loads(p.read_text())
-                if isinstance(data, dict) and all(k in data for k in keys):
-                    return True
-        except (OSError, ValueError, RecursionError):
-            continue
+        data = _json_object(out / name, 10_000_000)
+        if data is not None and all(k in data for k in keys):
+            return True
     return False
 
 
@@ -137,9 +140,13 @@ def staged_output(out: Path, keep_folder: bool = False, owned: tuple[str, ...] =
     try:
         yield tmp
         written = set(os.listdir(tmp))
+
         # the outputs here are pushrecovery's: this run's, and those an earlier run wrote
         # that this one leaves (a checkpoint), so that the next run may replace them
-        kept = {n for n in earlier if (out / n).is_file() and not any(fnmatch.fnmatch(n, p) for p in owned)}
+        def is_owned(name: str) -> bool:
+            return any(fnmatch.fnmatch(name, pattern) for pattern in owned)
+
+        kept = {n for n in earlier if (out / n).is_file() and not is_owned(n)}
         (tmp / MARKER).write_text(json.dumps({"written_by": "pushrecovery", "files": sorted(written | kept)}) + "\n")
         written.add(MARKER)
         for name in sorted(written):
@@ -158,7 +165,7 @@ def staged_output(out: Path, keep_folder: bool = False, owned: tuple[str, ...] =
             os.replace(tmp / name, out / name)
         for name in sorted(earlier - written):
             old = out / name
-            if any(fnmatch.fnmatch(name, p) for p in owned) and old.is_file() and not old.is_symlink():
+            if is_owned(name) and old.is_file() and not old.is_symlink():
                 old.unlink()
         ok = True
     except OSError as exc:
@@ -169,7 +176,7 @@ def staged_output(out: Path, keep_folder: bool = False, owned: tuple[str, ...] =
             shutil.rmtree(out, ignore_errors=True)
 
 
-def _check_destination(path: Path, what: str) -> None:
+def _check_destination(path: Path) -> None:
     """Touch ``path`` and its folder once, so that a name the system refuses (too long)
     raises here, as an :class:`OSError`, before anything is written."""
     path.is_symlink()
@@ -190,7 +197,7 @@ def write_file_atomic(path: Path, data: bytes, what: str = "file") -> None:
     """
     path = Path(path)
     try:
-        _check_destination(path, what)
+        _check_destination(path)
     except OSError as exc:  # a name too long
         raise PushRecoveryError(f"cannot write {what} {str(path)[:80]!r}: {exc.strerror or exc}") from None
     if path.is_symlink():
