@@ -704,15 +704,17 @@ def test_a_file_pushrecovery_did_not_write_is_not_overwritten(tmp_path):
     assert (out / "summary.json").read_text() == "my notes\n" and not (out / "trajectory.csv").exists()
 
 
-@pytest.mark.parametrize("kind", ["fifo", "deep"])
+@pytest.mark.parametrize("kind", ["fifo", "deep", "string"])
 def test_a_strange_marker_is_no_list_and_no_hang(tmp_path, kind):
     from pushrecovery.io.run_folder import MARKER, _marked
 
     (tmp_path / "f").mkdir()
     if kind == "fifo":
         os.mkfifo(tmp_path / "f" / MARKER)
-    else:
+    elif kind == "deep":
         (tmp_path / "f" / MARKER).write_text("[" * 100_000)
+    else:  # not a list of names: not its characters either
+        (tmp_path / "f" / MARKER).write_text('{"files": "abc"}')
     assert _marked(tmp_path / "f") == set()
 
 
