@@ -202,24 +202,53 @@ def test_cma_resume_is_exact_and_one_parameter_works(trials, tmp_path):
     within its bounds."""
     kw = dict(n_particles=4, seed=SEED, bounds=BOUNDS, sim=SIM, weights=WEIGHTS)
     with LocalEvaluator(2) as ev:
-        full = calibrate(trials, NAMES, BASE, iters=2, evaluator=ev, checkpoint=tmp_path / "full.pkl", **kw)
-        calibrate(trials, NAMES, BASE, iters=1, evaluator=ev, checkpoint=tmp_path / "part.pkl", **kw)
-        resumed = calibrate(trials, NAMES, BASE, iters=2, evaluator=ev, checkpoint=tmp_path / "part.pkl", **kw)
+        full = calibrate(trials, NAMES, BASE, iters=3, evaluator=ev, checkpoint=tmp_path / "full.json", **kw)
+        calibrate(trials, NAMES, BASE, iters=1, evaluator=ev, checkpoint=tmp_path / "part.json", **kw)
+        resumed = calibrate(trials, NAMES, BASE, iters=3, evaluator=ev, checkpoint=tmp_path / "part.json", **kw)
         one = calibrate(trials[1:], NAMES[:1], BASE, 3, 1, SEED, ev, bounds=((0.8,), (2.2,)), sim=SIM)
-    assert full.optimizer == "cma" and len(full.history) == 2
+    assert full.optimizer == "cma" and len(full.history) == 3
+    assert json.loads((tmp_path / "part.json").read_text()) == json.loads((tmp_path / "full.json").read_text())
     assert resumed.history == full.history and resumed.vector == full.vector and resumed.cost == full.cost
     assert one.optimizer == "cma" and len(one.vector) == 1 and 0.8 <= one.vector[0] <= 2.2
     assert math.isfinite(one.cost)
 
 
 def test_cma_one_iteration(trials, tmp_path):
-    ckpt = tmp_path / "cma.pkl"
+    ckpt = tmp_path / "cma.json"
     with LocalEvaluator(2) as ev:
         r = calibrate(trials[1:], NAMES, BASE, 4, 1, SEED, ev, checkpoint=ckpt, optimizer="cma", bounds=BOUNDS, sim=SIM)
     assert r.optimizer == "cma" and len(r.history) == 1 and math.isfinite(r.cost)
     assert all(lo <= v <= hi for v, lo, hi in zip(r.vector, *BOUNDS, strict=True))
-    state = pickle.loads(ckpt.read_bytes())
+    state = json.loads(ckpt.read_text())
     assert state["iteration"] == 1 and state["best_cost"] == r.cost
+    assert np.array(state["asked"]).shape == (1, 4, len(NAMES)) and min(state["costs"][0]) == r.cost
+
+
+def test_a_cma_checkpoint_is_replayed_not_unpickled(trials, tmp_path):
+    """The CMA-ES checkpoint is JSON replayed through ask/tell: a pickle (the earlier
+    format) is refused unread, and a stored generation that the strategy does not ask
+    again, or a truncated one, is a one-line error, not a silent divergence."""
+    kw = dict(n_particles=4, seed=SEED, bounds=BOUNDS, sim=SIM, optimizer="cma")
+    ckpt = tmp_path / "cma.json"
+    with LocalEvaluator(2) as ev:
+        calibrate(trials[1:], NAMES, BASE, iters=1, evaluator=ev, checkpoint=ckpt, **kw)
+        good = ckpt.read_text()
+        cases = {
+            "pickle": (pickle.dumps({"format": "pushrecovery-calibration-cma/1"}), "is a pickle written by an older"),
+            "moved": (lambda d: d["asked"][0][0].__setitem__(0, 0.123), "generation 1 asked again differs"),
+            "short": (lambda d: d["asked"][0].pop(), "is malformed"),
+            "history": (lambda d: d.update(history=[]), "is malformed"),
+        }
+        for name, (change, message) in cases.items():
+            if isinstance(change, bytes):
+                ckpt.write_bytes(change)
+            else:
+                doc = json.loads(good)
+                change(doc)
+                ckpt.write_text(json.dumps(doc))
+            with pytest.raises(PushRecoveryError, match=message) as err:
+                calibrate(trials[1:], NAMES, BASE, iters=2, evaluator=ev, checkpoint=ckpt, **kw)
+            assert "\n" not in str(err.value), name
 
 
 def test_bad_arguments(trials):
@@ -240,7 +269,7 @@ def test_a_checkpoint_that_cannot_be_written_keeps_the_last_one(tmp_path, monkey
     from pushrecovery.calibration.optimize import _atomic_write
     from pushrecovery.errors import PushRecoveryError
 
-    ckpt = tmp_path / "checkpoint_cma.pkl"
+    ckpt = tmp_path / "checkpoint_cma.json"
     _atomic_write(ckpt, b"iteration 3")
 
     def full_disk(fd):

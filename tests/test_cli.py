@@ -734,3 +734,39 @@ def test_a_run_folder_of_an_older_version_is_reused(tmp_path):
     rc, _, err = run_cli(sim_args(out, *FAST, "--no-video", "--no-plots", "--force", "30"))
     assert rc == 0, err
     assert not (out / "video.mp4").exists() and (out / ".pushrecovery").is_file()
+
+
+def test_a_failed_run_removes_the_folders_it_created_and_no_others(tmp_path):
+    """make_folder reports the topmost folder it created; remove_created takes away that
+    chain where it is empty, and stops at a folder that holds something else."""
+    from pushrecovery.io.run_folder import make_folder, remove_created
+
+    out = tmp_path / "a" / "b" / "c"
+    top = make_folder(out)
+    assert top == (tmp_path / "a").absolute() and out.is_dir()
+    (out / "partial.csv").write_text("x\n")
+    remove_created(out, top, tree=True)
+    assert list(tmp_path.iterdir()) == []
+    assert make_folder(tmp_path) is None  # it existed: nothing to undo
+    remove_created(tmp_path, None, tree=True)
+    assert tmp_path.is_dir()
+    top = make_folder(out)
+    (tmp_path / "a" / "mine.txt").write_text("the user's\n")
+    remove_created(out, top)
+    assert sorted(p.name for p in (tmp_path / "a").iterdir()) == ["mine.txt"]
+    top = make_folder(out)
+    (out / "kept.txt").write_text("x\n")
+    remove_created(out, top)  # not tree: a folder with a file in it stays, and its parents
+    assert (out / "kept.txt").is_file()
+
+
+def test_a_run_that_fails_into_new_nested_folders_leaves_none(tmp_path):
+    """Output staged into a/b/c, where none of them existed, that fails before it is
+    moved into place leaves no a/ behind (it used to leave a/b)."""
+    from pushrecovery.io.run_folder import staged_output
+
+    with pytest.raises(RuntimeError, match="half way"):
+        with staged_output(tmp_path / "a" / "b" / "c") as tmp:
+            (tmp / "summary.json").write_text("{}")
+            raise RuntimeError("half way")
+    assert list(tmp_path.iterdir()) == []

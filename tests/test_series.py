@@ -192,6 +192,11 @@ def test_series_files_that_do_not_fit_together_are_refused(tmp_path):
     (tmp_path / "trial_force.csv").write_text(",".join(["0"] * 20 + ["50"] * 40) + "\n")
     # they fit, but no trial of the list has that push (50 N, 10 N·s): none gets the series
     assert attach_series([t], tmp_path)[0].series is None
+    (tmp_path / "trial_force.csv").write_text(",".join(["-3"] * 20 + ["-1.5"] * 40) + "\n")
+    with pytest.raises(
+        PushRecoveryError, match=r"trial_force.csv: the force series has no positive value \(its largest is -1.5 N\)"
+    ):
+        attach_series([t], tmp_path)
 
 
 def test_a_series_name_that_is_a_folder_is_an_error(tmp_path):

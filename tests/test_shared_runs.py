@@ -114,3 +114,31 @@ def test_simulate_many_refuses_a_character_of_another_body(character):
     scen = Scenario(body=SMALL, push=PushConfig(force=80, duration=0.4, angle=90), sim=SIM)
     with pytest.raises(PushRecoveryError, match="not the character's"):
         simulate_many([scen], character=character)
+
+
+def test_each_result_saves_the_model_its_own_run_left(tmp_path):
+    """Runs on one character share its model, which each run's controller changes (PD
+    gains by state, sole friction by S): a result keeps its own run's values, and the
+    model.xml it saves carries them, not those of the run that came last."""
+    import mujoco
+
+    from pushrecovery.control.recovery import stickiness_friction
+    from pushrecovery.io.config_file import OutputConfig
+    from pushrecovery.params import ModelParams
+
+    sim = SimConfig(duration=1.3)
+    a, b = simulate_many(
+        [
+            Scenario(push=PushConfig(force=20.0, duration=0.2), sim=sim, params=ModelParams(S=0.25)),
+            Scenario(controller="standing", sim=sim),
+        ],
+        character=make_character(BodyConfig()),
+    )
+    assert a.character is b.character  # whose model the standing run, the last, set back
+    mu = stickiness_friction(0.25, a.character.body.friction)
+    assert a.events.foot_friction == pytest.approx(mu) and mu != pytest.approx(a.character.body.friction)
+    assert b.events.foot_friction == pytest.approx(b.character.body.friction)
+    a.save(tmp_path / "a", OutputConfig(video=False, plots=False))
+    m = mujoco.MjModel.from_xml_string((tmp_path / "a" / "model.xml").read_text())
+    assert m.geom_friction[a.character.foot_geoms[0], 0] == pytest.approx(mu)
+    np.testing.assert_allclose(m.actuator_gainprm[:, 0], a.events.final_kp, rtol=1e-5)  # the XML keeps 6 digits

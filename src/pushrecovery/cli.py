@@ -544,7 +544,7 @@ def _cmd_calibrate(args) -> int:
     from pushrecovery.data.series import attach_series
     from pushrecovery.data.trials import calibration_sample, default_data_dir, load_trials, subject_split
     from pushrecovery.errors import check_choice
-    from pushrecovery.io.run_folder import check_writable, make_folder, staged_output
+    from pushrecovery.io.run_folder import check_writable, make_folder, remove_created, staged_output
     from pushrecovery.params import ModelParams
 
     check_choice("optimizer", args.optimizer, ("pso", "cma"))
@@ -601,7 +601,7 @@ def _cmd_calibrate(args) -> int:
             iters=args.iters,
             seed=args.seed,
             evaluator=evaluator,
-            checkpoint=out / f"checkpoint_{args.optimizer}.{'json' if args.optimizer == 'pso' else 'pkl'}",
+            checkpoint=out / f"checkpoint_{args.optimizer}.json",
             resume=args.resume,
             optimizer=args.optimizer,
             progress=not args.quiet and sys.stderr.isatty(),
@@ -610,8 +610,7 @@ def _cmd_calibrate(args) -> int:
             bounds=bounds,
         )
     except BaseException:  # an error, or Ctrl-C before the first checkpoint
-        if created and out.is_dir() and not any(out.iterdir()):
-            out.rmdir()  # nothing written: leave no empty folder behind
+        remove_created(out, created)  # nothing written: leave no empty folder behind
         raise
     finally:
         evaluator.close()

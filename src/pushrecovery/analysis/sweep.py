@@ -20,7 +20,6 @@ import dataclasses
 import json
 import math
 import os
-import shutil
 from collections.abc import Iterable
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
@@ -249,7 +248,7 @@ def run_sweep(spec: SweepSpec, out: Path, workers: int = 1, progress: bool = Tru
     """Run (or resume) the sweep into folder ``out``; return the CSV path."""
     if workers < 1:
         raise PushRecoveryError(f"workers = {workers}: must be at least 1")
-    from pushrecovery.io.run_folder import make_folder, write_file_atomic
+    from pushrecovery.io.run_folder import make_folder, remove_created, write_file_atomic
 
     created = make_folder(out)
     meta_path, csv_path = out / "sweep.json", out / "sweep.csv"
@@ -274,8 +273,7 @@ def run_sweep(spec: SweepSpec, out: Path, workers: int = 1, progress: bool = Tru
         try:
             write_file_atomic(meta_path, (json.dumps(meta, indent=2) + "\n").encode(), "sweep description")
         except PushRecoveryError:
-            if created:
-                out.rmdir()  # nothing written: leave no empty folder behind
+            remove_created(out, created)  # nothing written: leave no empty folder behind
             raise
     _drop_torn_row(csv_path)
     done = _read_done(csv_path, spec.cells())
@@ -299,8 +297,8 @@ def run_sweep(spec: SweepSpec, out: Path, workers: int = 1, progress: bool = Tru
                 if bar is not None:
                     bar.update(1)
     except PushRecoveryError:
-        if created and written == 0:
-            shutil.rmtree(out, ignore_errors=True)  # a sweep that never ran a cell leaves nothing
+        if written == 0:
+            remove_created(out, created, tree=True)  # a sweep that never ran a cell leaves nothing
         raise
     except OSError as exc:
         raise PushRecoveryError(

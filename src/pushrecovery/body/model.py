@@ -31,6 +31,9 @@ from pushrecovery.body import names
 from pushrecovery.body.joints import DOFS, N_DOF
 from pushrecovery.errors import PushRecoveryError, check_bool, check_range, check_real
 
+#: (width, height) of the model's offscreen framebuffer [pixels]: the largest video frame
+OFFSCREEN_SIZE = (1920, 1080)
+
 G = 9.81  #: gravitational acceleration [m/s^2]
 
 # Collision bitmasks. Floor: type 1, affinity 1. Bodies: type 2, affinity 1 (floor only).
@@ -266,8 +269,7 @@ def build_spec(
     spec.visual.headlight.ambient = (0.35, 0.35, 0.35)
     spec.visual.headlight.diffuse = (0.55, 0.55, 0.55)
     spec.visual.map.haze = 0.15
-    spec.visual.global_.offwidth = 1920
-    spec.visual.global_.offheight = 1080
+    spec.visual.global_.offwidth, spec.visual.global_.offheight = OFFSCREEN_SIZE
 
     spec.add_texture(
         name="sky",

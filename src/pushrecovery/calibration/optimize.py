@@ -40,8 +40,13 @@ CMA-ES
 (bounds [0, 1], start at ``base_params``, ``sigma0`` 0.3 unless ``options`` gives
 another), population ``n_particles``: the same budget as the PSO per iteration.
 ``CMAOptions(seed=seed + 1)`` (cma reads a seed of 0 as "from the clock"); cma also draws
-from numpy's global RNG, which is handled as for PSO. The checkpoint is a pickle of the
-strategy object with the RNG state and the history (load only your own files). The cma
+from numpy's global RNG, which is handled as for PSO. The checkpoint (JSON) holds every
+generation asked so far, in scaled coordinates, with its costs: a resume builds the
+strategy afresh from the same seed and replays those generations through ``ask`` and
+``tell`` without simulating, checking that each generation asked again is the stored one
+to the last bit, then goes on. The strategy's state is thereby never serialised (no
+pickle, which can run code when it is loaded), and a checkpoint written by another
+version of cma or numpy whose generations differ is refused, not followed. The cma
 package's bound handling needs two or more dimensions: one parameter is searched with a
 second, ignored coordinate (a flat direction of the cost, which CMA-ES leaves alone).
 """
@@ -52,7 +57,6 @@ import hashlib
 import json
 import math
 import os
-import pickle
 import tempfile
 from collections.abc import Sequence
 from contextlib import contextmanager
@@ -71,7 +75,7 @@ REFERENCE_PSO_OPTIONS = {"c1": 0.4, "c2": 0.4, "w": 0.9}
 CMA_SIGMA0 = 0.3  #: initial CMA-ES step size, in bound-scaled [0, 1] coordinates
 OPTIMIZERS = ("pso", "cma")
 _PSO_FORMAT = "pushrecovery-calibration-pso/1"
-_CMA_FORMAT = "pushrecovery-calibration-cma/1"
+_CMA_FORMAT = "pushrecovery-calibration-cma/2"
 
 
 @dataclass(frozen=True)
@@ -232,7 +236,7 @@ def calibrate(
         seed: seeds the initial positions and the optimizer's random numbers.
         evaluator: :class:`~pushrecovery.calibration.cost.LocalEvaluator` (default, one
             process) or :class:`~pushrecovery.calibration.cost.DaskEvaluator`.
-        checkpoint: file written after every iteration (JSON for PSO, pickle for CMA-ES).
+        checkpoint: JSON file written after every iteration.
         resume: continue from ``checkpoint`` if it exists (it must be of the same
             problem: trials, names, bounds, seed, swarm size, options, weights, sim);
             ``False`` starts afresh and overwrites it.
@@ -304,11 +308,15 @@ def _load_checkpoint(path: Path, optimizer: str, fingerprint: str) -> dict:
         raw = path.read_bytes()
     except OSError as exc:
         raise PushRecoveryError(f"cannot read checkpoint {path}: {exc.strerror or exc}") from None
+    if raw[:1] == b"\x80":  # a pickle (protocol 2+): the CMA-ES checkpoint of earlier versions
+        raise PushRecoveryError(
+            f"checkpoint {path} is a pickle written by an older pushrecovery; it is not loaded (a pickle can run "
+            "code): start afresh (--no-resume; resume=False in Python) or use another file"
+        )
     try:
-        state = json.loads(raw) if optimizer == "pso" else pickle.loads(raw)
-    except Exception as exc:
-        kind = "JSON" if optimizer == "pso" else "pickle"
-        raise PushRecoveryError(f"checkpoint {path} is not a {optimizer} checkpoint ({kind}: {exc})") from None
+        state = json.loads(raw)
+    except (ValueError, RecursionError) as exc:
+        raise PushRecoveryError(f"checkpoint {path} is not a {optimizer} checkpoint (JSON: {exc})") from None
     fmt = _PSO_FORMAT if optimizer == "pso" else _CMA_FORMAT
     if not isinstance(state, dict) or state.get("format") != fmt:
         raise PushRecoveryError(f"checkpoint {path} is not a {optimizer} calibration checkpoint")
@@ -317,6 +325,7 @@ def _load_checkpoint(path: Path, optimizer: str, fingerprint: str) -> dict:
             f"checkpoint {path} belongs to another calibration (trials, parameters, bounds, seed, swarm size, "
             "options, weights or simulation settings differ, or another version of pushrecovery wrote it): remove it, start afresh (--no-resume; resume=False in Python) or use another file"
         )
+    state["path"] = path
     return state
 
 
@@ -404,42 +413,32 @@ def _run_pso(cost, lo, hi, n_particles, iters, seed, options, base_params, names
 # ---------------------------------------------------------------- CMA-ES
 
 
-def _global_randn(es):
-    """Point an unpickled strategy's normal sampler back at numpy's global RNG.
-
-    cma draws through ``opts['randn']`` and its sampler's ``randn``, bound methods of the
-    global ``RandomState``; pickling copies that ``RandomState`` into the checkpoint, and a
-    resumed strategy would draw from the copy, not from the state :class:`_GlobalRNG`
-    restores (measured: a resumed run left the uninterrupted one at its 2nd iteration).
-    """
-    es.opts["randn"] = np.random.randn
-    if hasattr(es, "sm") and hasattr(es.sm, "randn"):
-        es.sm.randn = np.random.randn
-    return es
-
-
 def _run_cma(cost, lo, hi, n_particles, iters, seed, options, base_params, names, ckpt, fingerprint, state, progress):
     import cma
 
     span = hi - lo
     dim = max(len(names), 2)  # cma's bounds need >= 2 dimensions: pad one parameter
-    if state is None:
-        opts = dict(options)
-        sigma0 = float(opts.pop("sigma0", CMA_SIGMA0))
-        copts = cma.CMAOptions()
-        copts.set({"verbose": -9, "verb_disp": 0, "verb_log": 0, "verb_time": False})
-        copts.set(opts)
-        copts.set({"seed": seed + 1, "bounds": [[0.0] * dim, [1.0] * dim], "popsize": n_particles})
-        z0 = np.clip((base_params.as_vector(names) - lo) / span, 0.0, 1.0)
-        z0 = np.concatenate([z0, np.full(dim - len(names), 0.5)])
-        rng = _GlobalRNG(seed)
-        with rng:  # cma seeds and draws from np.random
-            es = cma.CMAEvolutionStrategy(z0.tolist(), sigma0, copts)
-        start, history, best_x, best = 0, [], None, math.inf
-    else:
-        es, rng = _global_randn(state["es"]), _GlobalRNG(state=state["rng"])
-        start, history = int(state["iteration"]), list(state["history"])
+    opts = dict(options)
+    sigma0 = float(opts.pop("sigma0", CMA_SIGMA0))
+    copts = cma.CMAOptions()
+    copts.set({"verbose": -9, "verb_disp": 0, "verb_log": 0, "verb_time": False})
+    copts.set(opts)
+    copts.set({"seed": seed + 1, "bounds": [[0.0] * dim, [1.0] * dim], "popsize": n_particles})
+    z0 = np.clip((base_params.as_vector(names) - lo) / span, 0.0, 1.0)
+    z0 = np.concatenate([z0, np.full(dim - len(names), 0.5)])
+    rng = _GlobalRNG(seed)
+    with rng:  # cma seeds and draws from np.random
+        es = cma.CMAEvolutionStrategy(z0.tolist(), sigma0, copts)
+    asked: list[list[list[float]]] = []
+    costs: list[list[float]] = []
+    history: list[float] = []
+    best_x, best = None, math.inf
+    if state is not None:
+        asked, costs = _replay_cma(es, rng, state, n_particles, dim)
+        start, history = len(asked), [float(h) for h in state["history"]]
         best_x, best = np.array(state["best_x"], float), float(state["best_cost"])
+    else:
+        start = 0
     bar = _bar(progress, start, iters, "calibrate (cma)")
     try:
         for i in range(start, iters):
@@ -453,19 +452,21 @@ def _run_cma(cost, lo, hi, n_particles, iters, seed, options, base_params, names
             if c[k] < best:
                 best, best_x = float(c[k]), X[k].copy()
             history.append(best)
+            asked.append(Z.tolist())
+            costs.append(c.tolist())
             if ckpt is not None:
                 doc = {
                     "format": _CMA_FORMAT,
                     "fingerprint": fingerprint,
                     "names": list(names),
                     "iteration": i + 1,
-                    "es": es,
-                    "rng": rng.state,
+                    "asked": asked,  # each generation in [0, 1]-scaled coordinates (a padding column for one name)
+                    "costs": costs,
                     "best_x": best_x.tolist(),
                     "best_cost": best,
                     "history": history,
                 }
-                _atomic_write(ckpt, pickle.dumps(doc))
+                _atomic_write(ckpt, (json.dumps(doc) + "\n").encode())
             if bar is not None:
                 bar.update(1)
                 bar.set_postfix(best=f"{best:.4g}")
@@ -473,6 +474,45 @@ def _run_cma(cost, lo, hi, n_particles, iters, seed, options, base_params, names
         if bar is not None:
             bar.close()
     return best_x, best, history
+
+
+def _replay_cma(es, rng, state: dict, n_particles: int, dim: int) -> tuple[list, list]:
+    """Bring a fresh strategy to where the checkpoint ``state`` left off: every stored
+    generation is asked again (it must be the stored one, bit for bit) and told its stored
+    costs. Returns the stored generations and costs, as lists."""
+    path = state["path"]
+    asked, costs = state.get("asked"), state.get("costs")
+    n = state.get("iteration")
+    ok = (
+        isinstance(asked, list)
+        and isinstance(costs, list)
+        and isinstance(n, int)
+        and len(asked) == len(costs) == n
+        and isinstance(state.get("history"), list)
+        and len(state["history"]) == n
+        and isinstance(state.get("best_x"), list)
+    )
+    if ok:
+        try:
+            A = [np.array(z, float) for z in asked]
+            C = [np.array(c, float) for c in costs]
+        except (TypeError, ValueError):
+            ok = False
+        else:
+            ok = all(a.shape == (n_particles, dim) for a in A) and all(c.shape == (n_particles,) for c in C)
+    if not ok:
+        raise PushRecoveryError(f"checkpoint {path} is malformed: its generations and costs do not fit the calibration")
+    for i, (z_old, c) in enumerate(zip(A, C, strict=True)):
+        with rng:
+            Z = np.clip(np.array(es.ask(), float), 0.0, 1.0)
+        if not np.array_equal(Z, z_old):
+            raise PushRecoveryError(
+                f"checkpoint {path} does not replay: generation {i + 1} asked again differs from the stored one "
+                "(another version of cma or numpy?): start afresh (--no-resume; resume=False in Python)"
+            )
+        with rng:
+            es.tell(list(Z), c.tolist())
+    return [a.tolist() for a in A], [c.tolist() for c in C]
 
 
 # ---------------------------------------------------------------- outputs

@@ -97,7 +97,10 @@ def measured_trajectory(data_dir: str | Path) -> MeasuredTrajectory:
         raise PushRecoveryError(f"{root / COM_FILE}: {com.shape[1]} samples: need at least {VELOCITY_WINDOW}")
     peak = float(force.max())
     if not peak > 0:
-        raise PushRecoveryError(f"{root / FORCE_FILE}: the force series has no positive value")
+        raise PushRecoveryError(
+            f"{root / FORCE_FILE}: the force series has no positive value (its largest is {peak:g} N): "
+            "a push's measured force must rise above 0 N"
+        )
     k0 = int(np.argmax(force > ONSET_FRACTION * peak))
     t = np.arange(com.shape[1]) / CAPTURE_RATE
     onset = k0 / CAPTURE_RATE

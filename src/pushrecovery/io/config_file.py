@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from pushrecovery.body.model import OFFSCREEN_SIZE
 from pushrecovery.errors import PushRecoveryError, check_bool, check_range, check_real
 
 
@@ -42,7 +43,8 @@ class OutputConfig:
         check_bool("video", self.video)
         check_bool("plots", self.plots)
         check_range("video fps", check_real("video fps", self.fps), 1.0, 240.0, unit="1/s")
-        for name, top in (("width", 1920), ("height", 1072)):  # within the 1920 x 1080 offscreen framebuffer
+        for name, size in zip(("width", "height"), OFFSCREEN_SIZE, strict=True):
+            top = size - size % 16  # within the model's offscreen framebuffer
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool):
                 raise PushRecoveryError(f"video {name} = {v!r}: must be a whole number of pixels (e.g. 640)")

@@ -90,16 +90,40 @@ def check_writable(out: Path) -> None:
         raise PushRecoveryError(f"output folder {str(out)[:80]!r} cannot be used: {exc.strerror or exc}") from None
 
 
-def make_folder(out: Path) -> bool:
-    """Create ``out`` (and its parents) after :func:`check_writable`; True if it was
-    created. An :class:`OSError` becomes a one-line error naming the folder."""
+def make_folder(out: Path) -> Path | None:
+    """Create ``out`` (and its parents) after :func:`check_writable`; return the topmost
+    folder this created (``out`` or one of its parents), None if ``out`` existed. An
+    :class:`OSError` becomes a one-line error naming the folder."""
     check_writable(out)
-    created = not out.exists()
+    top, p = None, out.absolute()
+    while not p.exists():
+        top, p = p, p.parent
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise PushRecoveryError(f"output folder {str(out)!r} cannot be created: {exc.strerror or exc}") from None
-    return created
+    return top
+
+
+def remove_created(out: Path, top: Path | None, tree: bool = False) -> None:
+    """Undo :func:`make_folder` after a run that wrote nothing to keep: remove ``out``
+    (with what is in it if ``tree``, else only if empty) and then each parent up to
+    ``top`` that is left empty. Nothing happens where ``top`` is None (``out`` existed)."""
+    if top is None:
+        return
+    if tree:
+        shutil.rmtree(out, ignore_errors=True)
+    p = out.absolute()
+    while True:
+        try:
+            p.rmdir()
+        except FileNotFoundError:
+            pass
+        except OSError:
+            return  # not empty (or not ours to remove): stop here
+        if p == top or p.parent == p:
+            return
+        p = p.parent
 
 
 def _first_existing_parent(p: Path) -> Path:
@@ -172,8 +196,8 @@ def staged_output(out: Path, keep_folder: bool = False, owned: tuple[str, ...] =
         raise PushRecoveryError(f"output folder {str(out)!r} cannot be written: {exc.strerror or exc}") from None
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-        if created and not ok and not keep_folder:
-            shutil.rmtree(out, ignore_errors=True)
+        if not ok and not keep_folder:
+            remove_created(out, created, tree=True)
 
 
 def _check_destination(path: Path) -> None:
@@ -236,19 +260,19 @@ def write_file_atomic(path: Path, data: bytes, what: str = "file") -> None:
 
 def write_run(result, out: Path, output, progress: bool = False) -> Path:
     """Write the run folder for ``result`` (an :class:`pushrecovery.api.Result`)."""
+    import numpy as np
+
     from pushrecovery.body.model import model_xml
     from pushrecovery.control.pd import actuator_gains
-    from pushrecovery.control.recovery import stickiness_friction
     from pushrecovery.io.trajectory import write_trajectory
 
     with staged_output(out, owned=RUN_FILES) as tmp:
         (tmp / "summary.json").write_text(json.dumps(_jsonable(result.summary), indent=2) + "\n")
         write_trajectory(result.recording, tmp / "trajectory.csv")
-        kp, kd = actuator_gains(result.character.model)
-        mu = None  # the soles' friction of this run: the recovery controller's stickiness S
-        if result.scenario.controller == "recovery":
-            mu = stickiness_friction(result.scenario.params.S, result.character.body.friction)
-        (tmp / "model.xml").write_text(model_xml(result.character.body, result.character.physics, kp, kd, mu))
+        # the model as the run left it: the PD gains and the soles' friction its controller set
+        ch, ev = result.character, result.events
+        kp, kd = (np.array(ev.final_kp), np.array(ev.final_kd)) if ev.final_kp else actuator_gains(ch.model)
+        (tmp / "model.xml").write_text(model_xml(ch.body, ch.physics, kp, kd, ev.foot_friction))
         if output.plots:
             from pushrecovery.viz.plots import plot_run
 

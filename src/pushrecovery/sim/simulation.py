@@ -61,6 +61,12 @@ class RunEvents:
     diverged_reason: str | None = None
     warnings: dict[str, int] | None = None
     applied_impulse: float = 0.0  # [N·s]
+    #: the model as the run left it (a controller sets them; runs on one character share
+    #: its model, so a run's own values are kept here): PD gains Kp, Kd (nu,) of the
+    #: position actuators [N·m/rad, N·m·s/rad] and the soles' sliding friction [-]
+    final_kp: tuple[float, ...] = ()
+    final_kd: tuple[float, ...] = ()
+    foot_friction: float | None = None
 
 
 class Simulation:
@@ -279,6 +285,10 @@ class Simulation:
         rec.time[:] = np.arange(run.n_ticks) * tc
         events.warnings = {mujoco.mjtWarning(i).name: int(n) for i, n in enumerate(d.warning.number) if n}
         events.applied_impulse = run.impulse
+        m = self.character.model
+        kp, kd = actuator_gains(m)
+        events.final_kp, events.final_kd = tuple(kp.tolist()), tuple(kd.tolist())
+        events.foot_friction = float(m.geom_friction[self.character.foot_geoms[0], 0])
         out = rec.trim()
         derive_series(self.character, out, SensorMap.of(self.character.model))
         return out, events
