@@ -230,3 +230,16 @@ def test_a_seed_out_of_range_is_a_one_line_error(tmp_path, seed):
 def test_a_weight_that_would_overflow_the_cost_is_refused(tmp_path):
     rc, _, err = run_cli(["calibrate", "--weights", "w_step=1e308", "--out", tmp_path / "x"])
     assert rc == 2 and "at most 1e+06" in err and not (tmp_path / "x").exists(), err
+
+
+def test_calibrate_cli_refuses_to_restart_over_an_old_pickle_checkpoint(tmp_path):
+    """A run folder of a version whose CMA-ES checkpoint was a pickle: resuming there
+    would silently start afresh, so it is a one-line error (the pickle is not read)."""
+    if not (DATA / "trials.csv").is_file():
+        pytest.skip(f"the push-trial data ({DATA}) is absent: set PUSHRECOVERY_DATA to its folder")
+    out = tmp_path / "cal"
+    out.mkdir()
+    (out / "checkpoint_cma.pkl").write_bytes(b"\x80\x04not read")
+    rc, _, err = run_cli(["calibrate", "--trials", DATA, "--names", "a_VEL", "--iters", "1", "--out", out])
+    assert rc == 2 and "checkpoint_cma.pkl is a checkpoint (a pickle) of an older pushrecovery" in err, err
+    assert err.count("\n") == 1 and sorted(p.name for p in out.iterdir()) == ["checkpoint_cma.pkl"]

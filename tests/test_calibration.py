@@ -21,6 +21,7 @@ from pushrecovery.calibration import (
     DaskEvaluator,
     LocalEvaluator,
     calibrate,
+    optimize,
     particle_costs,
     simulate_task,
     trial_cost,
@@ -224,7 +225,7 @@ def test_cma_one_iteration(trials, tmp_path):
     assert np.array(state["asked"]).shape == (1, 4, len(NAMES)) and min(state["costs"][0]) == r.cost
 
 
-def test_a_cma_checkpoint_is_replayed_not_unpickled(trials, tmp_path):
+def test_a_cma_checkpoint_is_replayed_not_unpickled(trials, tmp_path, monkeypatch):
     """The CMA-ES checkpoint is JSON replayed through ask/tell: a pickle (the earlier
     format) is refused unread, and a stored generation that the strategy does not ask
     again, or a truncated one, is a one-line error, not a silent divergence."""
@@ -233,11 +234,23 @@ def test_a_cma_checkpoint_is_replayed_not_unpickled(trials, tmp_path):
     with LocalEvaluator(2) as ev:
         calibrate(trials[1:], NAMES, BASE, iters=1, evaluator=ev, checkpoint=ckpt, **kw)
         good = ckpt.read_text()
+        limit = len(good) + 10  # a checkpoint's size limit, as small as the test allows
+        monkeypatch.setattr(optimize, "CHECKPOINT_MAX_BYTES", limit)
         cases = {
             "pickle": (pickle.dumps({"format": "pushrecovery-calibration-cma/1"}), "is a pickle written by an older"),
             "moved": (lambda d: d["asked"][0][0].__setitem__(0, 0.123), "generation 1 asked again differs"),
             "short": (lambda d: d["asked"][0].pop(), "is malformed"),
             "history": (lambda d: d.update(history=[]), "is malformed"),
+            "iteration text": (lambda d: d.update(iteration="1"), "iteration count '1' is not an integer"),
+            "no iteration": (lambda d: d.pop("iteration"), "iteration count None"),
+            "best_x short": (lambda d: d.update(best_x=d["best_x"][:1]), "best point, best cost or history"),
+            "best_cost forged": (lambda d: d.update(best_cost=-1.0), "best point, best cost or history"),
+            "history null": (lambda d: d.update(history=[None]), "best point, best cost or history"),
+            "cost text": (lambda d: d["costs"][0].__setitem__(0, str(d["costs"][0][0])), "is malformed"),
+            "cost null": (lambda d: d["costs"][0].__setitem__(0, None), "is malformed"),
+            "empty": (b"", "is not a cma checkpoint"),
+            "list": (b"[]", "is not a cma calibration checkpoint"),
+            "huge": (b" " * (limit + 1), f"is {limit + 1} bytes, more than a checkpoint's {limit}"),
         }
         for name, (change, message) in cases.items():
             if isinstance(change, bytes):

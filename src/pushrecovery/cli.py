@@ -590,6 +590,12 @@ def _cmd_calibrate(args) -> int:
     out = Path(args.out)
     check_writable(out)
     _out_apart_from_data(out, path)
+    old_ckpt = out / "checkpoint_cma.pkl"  # the CMA-ES checkpoint of versions before the JSON one
+    if args.resume and args.optimizer == "cma" and old_ckpt.exists() and not (out / "checkpoint_cma.json").exists():
+        raise PushRecoveryError(
+            f"{old_ckpt} is a checkpoint (a pickle) of an older pushrecovery, which this version does not load: "
+            "remove it, or start afresh with --no-resume"
+        )
     evaluator = DaskEvaluator(args.scheduler) if args.scheduler else LocalEvaluator(args.workers)
     created = make_folder(out)
     try:

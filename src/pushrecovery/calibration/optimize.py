@@ -44,7 +44,9 @@ from numpy's global RNG, which is handled as for PSO. The checkpoint (JSON) hold
 generation asked so far, in scaled coordinates, with its costs: a resume builds the
 strategy afresh from the same seed and replays those generations through ``ask`` and
 ``tell`` without simulating, checking that each generation asked again is the stored one
-to the last bit, then goes on. The strategy's state is thereby never serialised (no
+to the last bit (and that the stored best point, best cost and history are those of the
+generations), then goes on. A checkpoint over :data:`CHECKPOINT_MAX_BYTES` or not a regular
+file is refused unread. The strategy's state is thereby never serialised (no
 pickle, which can run code when it is loaded), and a checkpoint written by another
 version of cma or numpy whose generations differ is refused, not followed. The cma
 package's bound handling needs two or more dimensions: one parameter is searched with a
@@ -303,9 +305,25 @@ def calibrate(
     return _result(x, best, history, names, base_params, optimizer)
 
 
+#: a larger checkpoint is refused unread (a CMA-ES one grows by ~25 bytes per particle and
+#: coordinate each iteration: 1000 iterations of 100 particles in 20 dimensions are ~50 MB)
+CHECKPOINT_MAX_BYTES = 100_000_000
+
+
 def _load_checkpoint(path: Path, optimizer: str, fingerprint: str) -> dict:
+    import stat
+
     try:
-        raw = path.read_bytes()
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))  # a FIFO does not block the open
+        with os.fdopen(fd, "rb") as fh:
+            st = os.fstat(fh.fileno())
+            if not stat.S_ISREG(st.st_mode):
+                raise PushRecoveryError(f"checkpoint {path} is not a regular file")
+            if st.st_size > CHECKPOINT_MAX_BYTES:
+                raise PushRecoveryError(
+                    f"checkpoint {path} is {st.st_size} bytes, more than a checkpoint's {CHECKPOINT_MAX_BYTES}"
+                )
+            raw = fh.read(CHECKPOINT_MAX_BYTES + 1)
     except OSError as exc:
         raise PushRecoveryError(f"cannot read checkpoint {path}: {exc.strerror or exc}") from None
     if raw[:1] == b"\x80":  # a pickle (protocol 2+): the CMA-ES checkpoint of earlier versions
@@ -324,6 +342,13 @@ def _load_checkpoint(path: Path, optimizer: str, fingerprint: str) -> dict:
         raise PushRecoveryError(
             f"checkpoint {path} belongs to another calibration (trials, parameters, bounds, seed, swarm size, "
             "options, weights or simulation settings differ, or another version of pushrecovery wrote it): remove it, start afresh (--no-resume; resume=False in Python) or use another file"
+        )
+    n = state.get("iteration")
+    if type(n) is not int or n < 1:  # bool is not an iteration count
+        import reprlib
+
+        raise PushRecoveryError(
+            f"checkpoint {path} is malformed: its iteration count {reprlib.repr(n)} is not an integer >= 1"
         )
     state["path"] = path
     return state
@@ -434,9 +459,8 @@ def _run_cma(cost, lo, hi, n_particles, iters, seed, options, base_params, names
     history: list[float] = []
     best_x, best = None, math.inf
     if state is not None:
-        asked, costs = _replay_cma(es, rng, state, n_particles, dim)
-        start, history = len(asked), [float(h) for h in state["history"]]
-        best_x, best = np.array(state["best_x"], float), float(state["best_cost"])
+        asked, costs, best_x, best, history = _replay_cma(es, rng, state, n_particles, dim, lo, span, len(names))
+        start = len(asked)
     else:
         start = 0
     bar = _bar(progress, start, iters, "calibrate (cma)")
@@ -476,32 +500,42 @@ def _run_cma(cost, lo, hi, n_particles, iters, seed, options, base_params, names
     return best_x, best, history
 
 
-def _replay_cma(es, rng, state: dict, n_particles: int, dim: int) -> tuple[list, list]:
+def _numbers(v, shape: tuple[int, ...]) -> np.ndarray | None:
+    """``v`` (parsed JSON) as a float array of ``shape``, or None: only JSON numbers (not
+    strings, booleans or null, which numpy would turn into numbers or NaN)."""
+
+    def flat(x, depth):
+        if depth == len(shape):
+            return [x] if type(x) in (int, float) else None
+        if not isinstance(x, list) or len(x) != shape[depth]:
+            return None
+        out = []
+        for y in x:
+            f = flat(y, depth + 1)
+            if f is None:
+                return None
+            out += f
+        return out
+
+    f = flat(v, 0)
+    return None if f is None else np.array(f, float).reshape(shape)
+
+
+def _replay_cma(es, rng, state: dict, n_particles: int, dim: int, lo, span, n_names: int) -> tuple:
     """Bring a fresh strategy to where the checkpoint ``state`` left off: every stored
     generation is asked again (it must be the stored one, bit for bit) and told its stored
-    costs. Returns the stored generations and costs, as lists."""
+    costs. The best point, its cost and the history are derived from the generations as
+    :func:`_run_cma` does, and must equal the stored ones. Returns (generations, costs,
+    best_x, best_cost, history)."""
     path = state["path"]
-    asked, costs = state.get("asked"), state.get("costs")
-    n = state.get("iteration")
-    ok = (
-        isinstance(asked, list)
-        and isinstance(costs, list)
-        and isinstance(n, int)
-        and len(asked) == len(costs) == n
-        and isinstance(state.get("history"), list)
-        and len(state["history"]) == n
-        and isinstance(state.get("best_x"), list)
-    )
-    if ok:
-        try:
-            A = [np.array(z, float) for z in asked]
-            C = [np.array(c, float) for c in costs]
-        except (TypeError, ValueError):
-            ok = False
-        else:
-            ok = all(a.shape == (n_particles, dim) for a in A) and all(c.shape == (n_particles,) for c in C)
-    if not ok:
+    asked, costs, n = state.get("asked"), state.get("costs"), state["iteration"]
+    A = C = None
+    if isinstance(asked, list) and isinstance(costs, list) and len(asked) == len(costs) == n:
+        A = [_numbers(z, (n_particles, dim)) for z in asked]
+        C = [_numbers(c, (n_particles,)) for c in costs]
+    if A is None or any(a is None for a in A) or any(c is None for c in C):
         raise PushRecoveryError(f"checkpoint {path} is malformed: its generations and costs do not fit the calibration")
+    best_x, best, history = None, math.inf, []
     for i, (z_old, c) in enumerate(zip(A, C, strict=True)):
         with rng:
             Z = np.clip(np.array(es.ask(), float), 0.0, 1.0)
@@ -512,7 +546,16 @@ def _replay_cma(es, rng, state: dict, n_particles: int, dim: int) -> tuple[list,
             )
         with rng:
             es.tell(list(Z), c.tolist())
-    return [a.tolist() for a in A], [c.tolist() for c in C]
+        k = int(np.argmin(c))  # as in _run_cma
+        if c[k] < best:
+            best, best_x = float(c[k]), (lo + Z[:, :n_names] * span)[k].copy()
+        history.append(best)
+    stored = (state.get("best_x"), state.get("best_cost"), state.get("history"))
+    if best_x is None or json.dumps(stored) != json.dumps((best_x.tolist(), best, history)):
+        raise PushRecoveryError(
+            f"checkpoint {path} is malformed: its best point, best cost or history is not that of its generations"
+        )
+    return [a.tolist() for a in A], [c.tolist() for c in C], best_x, best, history
 
 
 # ---------------------------------------------------------------- outputs
