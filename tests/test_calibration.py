@@ -264,6 +264,33 @@ def test_a_cma_checkpoint_is_replayed_not_unpickled(trials, tmp_path, monkeypatc
             assert "\n" not in str(err.value), name
 
 
+def test_a_malformed_pso_checkpoint_is_a_one_line_error(trials, tmp_path):
+    """Hand-edited or corrupted PSO checkpoints: arrays of the wrong shape or of strings,
+    a random state that is not a Mersenne twister's, a bad iteration count."""
+    kw = dict(n_particles=3, seed=SEED, bounds=BOUNDS, sim=SIM, optimizer="pso")
+    ckpt = tmp_path / "pso.json"
+    with LocalEvaluator(2) as ev:
+        calibrate(trials[1:], NAMES, BASE, iters=1, evaluator=ev, checkpoint=ckpt, **kw)
+        good = ckpt.read_text()
+        cases = {
+            "position text": (lambda d: d.update(position="abc"), "position do not fit"),
+            "velocity short": (lambda d: d["velocity"].pop(), "velocity do not fit"),
+            "best_pos null": (lambda d: d["best_pos"].__setitem__(0, None), "best_pos do not fit"),
+            "best_cost text": (lambda d: d.update(best_cost="0.5"), "best_cost do not fit"),
+            "history long": (lambda d: d["history"].append(1.0), "history do not fit"),
+            "rng keys": (lambda d: d["rng"]["keys"].pop(), "rng do not fit"),
+            "rng name": (lambda d: d["rng"].update(name="PCG64"), "rng do not fit"),
+            "iteration": (lambda d: d.update(iteration=1.5), "iteration count 1.5 is not an integer"),
+        }
+        for name, (change, message) in cases.items():
+            doc = json.loads(good)
+            change(doc)
+            ckpt.write_text(json.dumps(doc))
+            with pytest.raises(PushRecoveryError, match=message) as err:
+                calibrate(trials[1:], NAMES, BASE, iters=2, evaluator=ev, checkpoint=ckpt, **kw)
+            assert "\n" not in str(err.value), name
+
+
 def test_bad_arguments(trials):
     with pytest.raises(PushRecoveryError, match="unknown parameter"):
         calibrate(trials, ("a_PUSH", "nope"), iters=1)

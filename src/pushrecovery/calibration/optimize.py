@@ -384,19 +384,15 @@ def _run_pso(cost, lo, hi, n_particles, iters, seed, options, base_params, names
             swarm.pbest_cost = np.full(n_particles, np.inf)
             start, history = 0, []
         else:
+            saved = _pso_state(state, n_particles, dims)
             with _GlobalRNG(seed):  # construction draws velocities; they are replaced below
-                pso = GlobalBestPSO(
-                    n_particles, dims, options=opts, bounds=(lo, hi), init_pos=np.array(state["position"])
-                )
+                pso = GlobalBestPSO(n_particles, dims, options=opts, bounds=(lo, hi), init_pos=saved["position"])
             swarm = pso.swarm
-            swarm.position = np.array(state["position"], float)
-            swarm.velocity = np.array(state["velocity"], float)
-            swarm.pbest_pos = np.array(state["pbest_pos"], float)
-            swarm.pbest_cost = np.array(state["pbest_cost"], float)
-            swarm.best_pos = np.array(state["best_pos"], float)
-            swarm.best_cost = float(state["best_cost"])
+            for name in ("position", "velocity", "pbest_pos", "pbest_cost", "best_pos"):
+                setattr(swarm, name, saved[name])
+            swarm.best_cost = float(saved["best_cost"])
             rng = _GlobalRNG.from_json(state["rng"])
-            start, history = int(state["iteration"]), list(state["history"])
+            start, history = state["iteration"], saved["history"].tolist()
     bar = _bar(progress, start, iters, "calibrate (pso)")
     try:
         for i in range(start, iters):
@@ -433,6 +429,40 @@ def _run_pso(cost, lo, hi, n_particles, iters, seed, options, base_params, names
         if bar is not None:
             bar.close()
     return swarm.best_pos, float(swarm.best_cost), history
+
+
+def _pso_state(state: dict, n_particles: int, dims: int) -> dict[str, np.ndarray]:
+    """The swarm arrays of a PSO checkpoint, each JSON numbers of its shape, and its RNG
+    state that of a legacy Mersenne twister; anything else is a one-line error."""
+    n = state["iteration"]
+    shapes = {
+        "position": (n_particles, dims),
+        "velocity": (n_particles, dims),
+        "pbest_pos": (n_particles, dims),
+        "pbest_cost": (n_particles,),
+        "best_pos": (dims,),
+        "best_cost": (),
+        "history": (n,),
+    }
+    out = {name: _numbers(state.get(name), shape) for name, shape in shapes.items()}
+    r = state.get("rng")
+    rng_ok = (
+        isinstance(r, dict)
+        and r.get("name") == "MT19937"
+        and _numbers(r.get("keys"), (624,)) is not None
+        and all(type(k) is int and 0 <= k < 2**32 for k in r["keys"])
+        and type(r.get("pos")) is int
+        and 0 <= r["pos"] <= 624
+        and r.get("has_gauss") in (0, 1)
+        and _numbers(r.get("cached"), ()) is not None
+    )
+    bad = [name for name, v in out.items() if v is None] + ([] if rng_ok else ["rng"])
+    if bad:
+        raise PushRecoveryError(
+            f"checkpoint {state['path']} is malformed: {', '.join(bad)} do not fit the calibration "
+            f"({n_particles} particles, {dims} parameters, {n} iterations)"
+        )
+    return out
 
 
 # ---------------------------------------------------------------- CMA-ES
