@@ -11,7 +11,9 @@ validation metrics of that sample: step trigger, displacement of the people who 
 (MAE, r), peak-speed MAE, falls, runs not at rest, mean steps, and the calibration's mean
 trial cost; where both stepped, the displacements (people's fitted on the simulation's:
 the slope), how long each keeps its speed (displacement / whole-trial peak speed) and,
-per direction, the mean final displacement's x (right) and y (forward) components. The sample alternates people who stepped and did not, so its accuracy is not
+per direction, the mean final displacement's x (right) and y (forward) components; and per
+direction the accuracy, the step rates and the peak CoM speed of the trials where both
+stood, by intensity. The sample alternates people who stepped and did not, so its accuracy is not
 the accuracy over all trials. Use it on calibration subjects to compare controller
 changes, and keep the held-out subjects for the final check.
 """
@@ -123,6 +125,22 @@ def main(argv: list[str] | None = None) -> int:
                 f"{mean['simulated_displacement_y_m']:+.2f}"
             )
         print("  where both stepped, mean final x, y [m]: " + "; ".join(parts))
+    # per direction: step-trigger accuracy, step rates, and how fast the bodies that
+    # stood moved before any step (validation.json's "sway"), people / simulation
+    parts = []
+    for angle, g in sorted(s["by_angle"].items(), key=lambda kv: float(kv[0])):
+        sway = [w for w in s["sway"] if w["angle_deg"] == float(angle)]
+        rate = [f"{w['intensity']} {w['step_rate_measured']:.2f}/{w['step_rate_simulated']:.2f}" for w in sway]
+        speed = [
+            f"{w['intensity']} {w['speed_before_step_measured_m_s']:.2f}/{w['speed_before_step_simulated_m_s']:.2f}"
+            for w in sway
+            if w["speed_before_step_measured_m_s"] is not None and w["speed_before_step_simulated_m_s"] is not None
+        ]
+        parts.append(
+            f"{float(angle):g}°: acc {g['step_trigger']['accuracy']:.3f}; step rate {', '.join(rate)};"
+            f" peak speed of who stood [m/s] {', '.join(speed) or '-'}"
+        )
+    print("  by direction (people/simulation):\n    " + "\n    ".join(parts))
     return 0
 
 
