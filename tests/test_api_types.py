@@ -107,6 +107,8 @@ def test_valid_numbers_are_kept_as_given():
     s = SimConfig(duration=2, settle=np.float64(0.5), stop_after_rest=1)
     assert (type(s.duration), type(s.stop_after_rest)) == (int, int)
     assert Variability(velocity_noise=np.float64(0.02), noise_time=1).velocity_noise == 0.02
+    # a numpy integer seed is taken, as an int (numpy's integers are not JSON numbers)
+    assert type(Variability(seed=np.int64(3)).seed) is int and Variability(seed=np.uint8(3)).seed == 3
     assert ModelParams(T=np.float64(0.6), kp_hip=700).T == 0.6
     assert BodyConfig(leg_contact=False).leg_contact is False
     # the range checks still apply after the type check
@@ -248,3 +250,23 @@ def test_physics_and_output_configs_refuse_wrong_types():
     refused(lambda: OutputConfig(fps="30"), "video fps must be a number")
     refused(lambda: OutputConfig(video="no"), "video must be True or False")
     assert PhysicsConfig(timestep=np.float64(0.001)).timestep == 0.001
+
+
+def test_save_takes_an_output_config_or_a_dict_of_its_fields(tmp_path):
+    from pushrecovery import simulate
+    from pushrecovery.api import Scenario
+    from pushrecovery.sim.config import SimConfig
+
+    r = simulate(Scenario(push=None, sim=SimConfig(duration=0.6)))
+    r.save(tmp_path / "a", {"video": False, "plots": False})
+    assert sorted(p.name for p in (tmp_path / "a").glob("*")) == [
+        ".pushrecovery",
+        "model.xml",
+        "summary.json",
+        "trajectory.csv",
+    ]
+    with pytest.raises(PushRecoveryError, match="unknown key 'vidoe' in save's output: known keys are video"):
+        r.save(tmp_path / "b", {"vidoe": False})
+    with pytest.raises(PushRecoveryError, match="save's output must be a OutputConfig, got 'none'"):
+        r.save(tmp_path / "c", "none")
+    assert not (tmp_path / "b").exists() and not (tmp_path / "c").exists()

@@ -60,7 +60,9 @@ def test_calibrate_cli_refuses_bad_weights(tmp_path):
     for arg, msg in (
         ("w_nope=1", "'w_nope' is not a cost weight"),
         ("w_rest", "must read NAME=VALUE"),
-        ("w_rest=-1", "w_rest"),
+        ("w_rest=-1", "'w_rest=-1': VALUE must be a finite number from 0 to 1e+06"),
+        ("w_step=nan", "'w_step=nan': VALUE must be a finite number from 0 to 1e+06"),
+        ("w_step=inf", "'w_step=inf': VALUE must be a finite number"),
         ("w_step=1,w_step=2", "w_step is given twice"),
     ):
         rc, _, err = run_cli(["calibrate", "--names", "a_VEL", "--weights", arg, "--out", tmp_path / "x"])
@@ -229,7 +231,7 @@ def test_a_seed_out_of_range_is_a_one_line_error(tmp_path, seed):
 
 def test_a_weight_that_would_overflow_the_cost_is_refused(tmp_path):
     rc, _, err = run_cli(["calibrate", "--weights", "w_step=1e308", "--out", tmp_path / "x"])
-    assert rc == 2 and "at most 1e+06" in err and not (tmp_path / "x").exists(), err
+    assert rc == 2 and "from 0 to 1e+06" in err and not (tmp_path / "x").exists(), err
 
 
 def test_calibrate_cli_refuses_to_restart_over_an_old_pickle_checkpoint(tmp_path):

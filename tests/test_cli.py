@@ -324,7 +324,7 @@ def test_model_under_a_regular_file(tmp_path):
 def test_model_onto_a_folder(tmp_path):
     folder = tmp_path / "adir"
     folder.mkdir()
-    assert_user_error(tmp_path, ["model", "--out", folder], str(folder))
+    assert_user_error(tmp_path, ["model", "--out", folder], str(folder), "names a folder")
     assert list(folder.iterdir()) == []
 
 
@@ -640,7 +640,16 @@ def test_a_folder_where_an_output_file_goes_replaces_nothing(tmp_path):
     before = (out / "summary.json").read_bytes()
     (out / "plot.png").mkdir()
     rc, _, err = run_cli(sim_args(out, *FAST, "--no-video", "--force", "30"))
-    assert rc == 2 and err.count("\n") == 1 and "plot.png" in err and "nothing was replaced" in err, err
+    # the command line checks before it simulates; a Result's save when it writes
+    assert rc == 2 and err.count("\n") == 1 and "plot.png" in err and "nothing was run" in err, err
+    assert (out / "summary.json").read_bytes() == before
+    from pushrecovery import Scenario, SimConfig, simulate
+    from pushrecovery.errors import PushRecoveryError
+    from pushrecovery.io.config_file import OutputConfig
+
+    r = simulate(Scenario(push=None, sim=SimConfig(duration=0.5)))
+    with pytest.raises(PushRecoveryError, match="plot.png.*nothing was replaced"):
+        r.save(out, OutputConfig(video=False))
     assert (out / "summary.json").read_bytes() == before
 
 

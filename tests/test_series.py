@@ -209,3 +209,26 @@ def test_a_series_name_that_is_a_folder_is_an_error(tmp_path):
     with pytest.raises(PushRecoveryError, match=f"{FORCE_FILE}: is not a file"):
         has_series(tmp_path)
     assert not has_series(tmp_path / "elsewhere")
+
+
+def test_a_table_without_the_series_trial_draws_no_trajectory_figure(tmp_path):
+    """The series in a folder belong to one trial; a table that lacks it (here three rows
+    of another subject) gets no trajectory comparison, not a comparison with the nearest
+    other trial (a 0° push compared with the measured push from behind)."""
+    root = need_series()
+    lines = (root / "trials.csv").read_text().splitlines()
+    head, rows = lines[0], [r for r in lines[1:] if r.split(";")[0] == "DEL0696A"][:3]
+    folder = tmp_path / "table"
+    folder.mkdir()
+    (folder / "trials.csv").write_text("\n".join([head, *rows]) + "\n")
+    for name in ("trial_com.csv", "trial_force.csv"):
+        (folder / name).symlink_to(root / name)
+    out = tmp_path / "v"
+    rc, _, err = run_cli(
+        ["validate", "--trials", folder, "--trajectory-runs", 2, "--workers", 1, "--out", out, "--quiet"]
+    )
+    assert rc == 0, err
+    assert "no trajectory figure: no trial of" in err
+    summary = json.loads((out / "validation.json").read_text())
+    assert summary.get("com_trajectory") is None and summary["series_trials"] == []
+    assert not list(out.glob("trajectory*.png"))

@@ -138,6 +138,18 @@ def test_a_disk_that_fills_during_the_sweep_keeps_the_rows_written(tmp_path, mon
     assert len(_rows(out / "sweep.csv")) == 4
 
 
+def test_rows_whose_sweep_description_is_gone_are_not_taken_for_another_sweep(tmp_path):
+    """A sweep's rows without its sweep.json (removed by hand) say nothing of the angle or
+    body they were run with: a new sweep into that folder refuses them, not reuses them."""
+    out = tmp_path / "map"
+    run_sweep(SweepSpec(forces=(0.0,), durations=(0.2,), angle=0.0), out, workers=1, progress=False)
+    rows = (out / "sweep.csv").read_text()
+    (out / "sweep.json").unlink()
+    with pytest.raises(PushRecoveryError, match="sweep.csv has rows but sweep.json beside it is missing"):
+        run_sweep(SweepSpec(forces=(0.0,), durations=(0.2,), angle=90.0), out, workers=1, progress=False)
+    assert (out / "sweep.csv").read_text() == rows and not (out / "sweep.json").exists()
+
+
 def test_a_damaged_sweep_description_is_named(tmp_path):
     out = tmp_path / "map"
     out.mkdir()

@@ -164,12 +164,22 @@ class Result:
     events: RunEvents
     summary: dict[str, Any]
 
-    def save(self, out: str | Path, output: OutputConfig | None = None, progress: bool = False) -> Path:
-        """Write the run folder (see :func:`pushrecovery.io.run_folder.write_run`)."""
+    def save(
+        self, out: str | Path, output: OutputConfig | Mapping[str, Any] | None = None, progress: bool = False
+    ) -> Path:
+        """Write the run folder (see :func:`pushrecovery.io.run_folder.write_run`);
+        ``output`` an :class:`OutputConfig` or a mapping of its fields (``{"video": False}``)."""
+        from pushrecovery.io.config_file import dataclass_from_mapping
         from pushrecovery.io.run_folder import write_run
 
         if not str(out).strip():  # Path("") would be the current folder
             raise PushRecoveryError("the output folder is empty: give a folder path")
+        if isinstance(output, Mapping):
+            output = dataclass_from_mapping(OutputConfig, dict(output), "save's output")
+        elif output is not None:
+            check_instance(
+                "save's output", output, OutputConfig, "give one, or a dict of its fields such as {'video': False}"
+            )
         return write_run(self, Path(out), output or OutputConfig(), progress=progress)
 
 

@@ -67,6 +67,12 @@ PARAMS_HELP = (
 #: ``--bounds`` widens it. Left to 0.2-3, CMA-ES at the paper's budget took it to 0.59 and
 #: generalised badly (BENCHMARKS.md, session 5).
 CALIBRATE_DEFAULT_BOUNDS = {"a_PUSH": (0.8, 1.25)}
+#: the parameters ``calibrate`` fits without --names, per stage
+CALIBRATE_NAMES = {
+    "model": "T,a1,a2,b2,T_f,H_s,S,a_VEL,a_CoM,a_PUSH,kp_ankle,kd_ankle,capture_margin,capture_margin_side,"
+    "crossover_speed,restep_mos,ds_hold,w_capture,a_hold",
+    "joint": "kp_hip,kd_hip,kp_knee,kd_knee,kp_ankle,kd_ankle,kp_swing_hip,kp_swing_knee,kp_swing_ankle",
+}
 #: most varied simulations of the series trial validate draws (20 by default)
 MAX_TRAJECTORY_RUNS = 1000
 #: largest calibration cost weight (a larger one makes the cost overflow to inf)
@@ -123,8 +129,8 @@ def _parse_weights(text: str, weights):
             over[name] = float(value)
         except ValueError:
             raise PushRecoveryError(f"--weights {item!r}: VALUE must be a number") from None
-        if not over[name] <= MAX_WEIGHT:  # NaN too
-            raise PushRecoveryError(f"--weights {item!r}: VALUE must be at most {MAX_WEIGHT:g}")
+        if not 0.0 <= over[name] <= MAX_WEIGHT:  # NaN and infinities too
+            raise PushRecoveryError(f"--weights {item!r}: VALUE must be a finite number from 0 to {MAX_WEIGHT:g}")
     return dataclasses.replace(weights, **over)
 
 
@@ -223,11 +229,21 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     s = sub.add_parser("simulate", help="simulate one push and write its summary, trajectory, plot and video")
-    s.add_argument("--config", type=_path, help="scenario TOML file ([body], [push], [sim], [physics], [output])")
+    s.add_argument(
+        "--config",
+        type=_path,
+        help="scenario TOML file ([body], [push], [sim], [physics], [params], [variability], [output] and a "
+        "top-level controller = 'recovery' or 'standing')",
+    )
     _add_body_args(s)
     _add_push_args(s)
     _add_sim_args(s)
-    s.add_argument("--params", type=_path, help="parameter TOML file ([params] table), over the config's [params]")
+    s.add_argument(
+        "--params",
+        type=_path,
+        help="parameter TOML file ([params] table), whose keys go over the config's [params], or 'uncalibrated' "
+        "for the calibration's starting values (default: the config's [params] over the package's calibrated set)",
+    )
     _add_variability_args(s)
     s.add_argument("--out", required=True, type=_path, help="output folder")
     s.add_argument("--no-video", dest="video", action="store_const", const=False, help="skip the MP4")
@@ -239,7 +255,11 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--forces", required=True, help="peak forces [N]: start:stop:step (inclusive) or a,b,c")
     w.add_argument("--durations", required=True, help="push durations [s]: start:stop:step or a,b,c")
     w.add_argument("--angle", type=_number, default=90.0, help="push direction [deg] (default 90, from behind)")
-    w.add_argument("--profile", default="triangle", help="push profile (default triangle)")
+    w.add_argument(
+        "--profile",
+        default="triangle",
+        help="push profile: rectangle, triangle, half-sine or power-sine (p = 2) (default triangle)",
+    )
     w.add_argument("--height", type=_number, default=1.70, help="body height [m] (default 1.70)")
     w.add_argument("--mass", type=_number, default=70.0, help="body mass [kg] (default 70)")
     w.add_argument("--params", type=_path, help=PARAMS_HELP)
@@ -295,16 +315,16 @@ def build_parser() -> argparse.ArgumentParser:
     )
     c.add_argument(
         "--names",
-        help="parameters to fit, comma-separated (default for the model stage: the stepping regressions "
-        "T,a1,a2,b2,T_f, H_s, S, a_VEL, a_CoM, a_PUSH, the stance ankle's kp/kd, the capture margins and "
-        "crossover_speed; for the joint stage: the stance and swing leg gains, and it takes only kp_*/kd_* gains)",
+        help=f"parameters to fit, comma-separated (default for the model stage: {CALIBRATE_NAMES['model']}; "
+        f"for the joint stage: {CALIBRATE_NAMES['joint']}, and it takes only kp_*/kd_* gains)",
     )
     c.add_argument("--params", type=_path, help="base parameter set: " + PARAMS_HELP)
     c.add_argument("--angles", default="0,45,90,135,180", help="push directions to calibrate on [deg]")
     c.add_argument(
         "--bounds",
         help="search ranges within the parameter bounds, e.g. a_PUSH=0.5:2,T=0.3:1.0 "
-        "(default: the parameter set's own bounds, listed in the README, but a_PUSH 0.8:1.25, a physical push)",
+        "(default: each parameter's own bounds, pushrecovery.params.BOUNDS in src/pushrecovery/params.py, "
+        "but a_PUSH 0.8:1.25, a physical push)",
     )
     c.add_argument(
         "--weights",
@@ -342,7 +362,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _cmd_simulate(args) -> int:
     from pushrecovery.api import load_scenario, simulate
-    from pushrecovery.io.run_folder import check_writable
 
     overrides = {
         "body": {"height": args.height, "mass": args.mass, "friction": args.friction, "leg_contact": args.leg_contact},
@@ -370,7 +389,10 @@ def _cmd_simulate(args) -> int:
         # sweep, validate and calibrate
         scenario = dataclasses.replace(scenario, params=params_argument(args.params, scenario.params))
     out = Path(args.out)
-    check_writable(out)
+    from pushrecovery.io.run_folder import RUN_FILES, check_outputs
+
+    planned = [n for n in RUN_FILES if (n != "plot.png" or output.plots) and (n != "video.mp4" or output.video)]
+    check_outputs(out, planned, RUN_FILES)  # before the simulation, not after it
     result = simulate(scenario)
     result.save(out, output, progress=not args.quiet and sys.stderr.isatty())
     if not args.quiet:
@@ -400,6 +422,10 @@ def _cmd_sweep(args) -> int:
         repeats=args.repeats,
     )
     out = Path(args.out)
+    png = out / "balance_map.png"
+    with contextlib.suppress(OSError):  # a name too long: run_sweep names it
+        if png.exists() and not png.is_file():  # before the cells run, not after
+            raise PushRecoveryError(f"cannot write {str(png)!r}: it is not a regular file; use another --out folder")
     import time
 
     t0 = time.perf_counter()
@@ -443,7 +469,6 @@ def _cmd_validate(args) -> int:
     from pushrecovery.analysis.validate import run_validation, summarize, write_validation
     from pushrecovery.data.series import COM_FILE, FORCE_FILE, attach_series
     from pushrecovery.data.trials import default_data_dir, load_trials
-    from pushrecovery.io.run_folder import check_writable
     from pushrecovery.validation.trajectories import compare_trajectory
 
     path = Path(args.trials) if args.trials else default_data_dir()
@@ -467,8 +492,11 @@ def _cmd_validate(args) -> int:
         trials = trials[: args.limit]
     params = params_argument(args.params)
     out = Path(args.out)
-    check_writable(out)
+    from pushrecovery.analysis.validate import VALIDATION_FILES
+    from pushrecovery.io.run_folder import check_outputs
+
     _out_apart_from_data(out, path)
+    check_outputs(out, ("trials.csv", "validation.json", "report.md", "confusion.png"), VALIDATION_FILES)
     if not 0 <= args.trajectory_runs <= MAX_TRAJECTORY_RUNS:
         raise PushRecoveryError(f"--trajectory-runs {args.trajectory_runs}: must be 0 (off) to {MAX_TRAJECTORY_RUNS}")
     import time
@@ -489,7 +517,14 @@ def _cmd_validate(args) -> int:
     folder = path if path.is_dir() else path.parent
     if args.trajectory_runs and all((folder / f).is_file() for f in (COM_FILE, FORCE_FILE)):
         trajectory = compare_trajectory(folder, every, params, n=args.trajectory_runs)
-        summary["com_trajectory"] = trajectory[0]
+        if trajectory is None:
+            print(
+                f"pushrecovery: no trajectory figure: no trial of {path} matches the measured series in {folder} "
+                "(peak force and impulse)",
+                file=sys.stderr,
+            )
+        else:
+            summary["com_trajectory"] = trajectory[0]
     write_validation(out, results, summary, rejected, trajectory)
     if not args.quiet:
         st = summary["step_trigger"]
@@ -544,18 +579,13 @@ def _cmd_calibrate(args) -> int:
     from pushrecovery.data.series import attach_series
     from pushrecovery.data.trials import calibration_sample, default_data_dir, load_trials, subject_split
     from pushrecovery.errors import check_choice
-    from pushrecovery.io.run_folder import check_writable, make_folder, remove_created, staged_output
+    from pushrecovery.io.run_folder import check_outputs, make_folder, remove_created, staged_output
     from pushrecovery.params import ModelParams
 
     check_choice("optimizer", args.optimizer, ("pso", "cma"))
     check_choice("stage", args.stage, ("model", "joint"))
-    default_names = {
-        "model": "T,a1,a2,b2,T_f,H_s,S,a_VEL,a_CoM,a_PUSH,kp_ankle,kd_ankle,capture_margin,capture_margin_side,"
-        "crossover_speed,restep_mos,ds_hold,w_capture,a_hold",
-        "joint": "kp_hip,kd_hip,kp_knee,kd_knee,kp_ankle,kd_ankle,kp_swing_hip,kp_swing_knee,kp_swing_ankle",
-    }
     names = tuple(
-        n.strip() for n in (default_names[args.stage] if args.names is None else args.names).split(",") if n.strip()
+        n.strip() for n in (CALIBRATE_NAMES[args.stage] if args.names is None else args.names).split(",") if n.strip()
     )
     weights = JointStageWeights() if args.stage == "joint" else CostWeights()
     if args.weights:
@@ -588,8 +618,8 @@ def _cmd_calibrate(args) -> int:
     bounds = check_bounds(names, _parse_bounds(args.bounds or "", names))
     base = params_argument(args.params)
     out = Path(args.out)
-    check_writable(out)
     _out_apart_from_data(out, path)
+    check_outputs(out, ("params.toml", "calibration.json", "history.png"))
     old_ckpt = out / "checkpoint_cma.pkl"  # the CMA-ES checkpoint of versions before the JSON one
     if args.resume and args.optimizer == "cma" and old_ckpt.exists() and not (out / "checkpoint_cma.json").exists():
         raise PushRecoveryError(
@@ -678,9 +708,13 @@ def _cmd_model(args) -> int:
 
     fields = {"height": args.height, "mass": args.mass, "friction": args.friction, "leg_contact": args.leg_contact}
     body = dataclass_from_mapping(BodyConfig, {k: v for k, v in fields.items() if v is not None}, "the options")
-    if args.out.endswith(os.sep):
-        raise PushRecoveryError(f"--out {args.out!r} names a folder: give the model file's path (e.g. model.xml)")
     out = Path(args.out)
+    try:
+        is_folder = args.out.endswith(os.sep) or out.is_dir()
+    except OSError:  # a name too long: reported below
+        is_folder = False
+    if is_folder:
+        raise PushRecoveryError(f"--out {args.out!r} names a folder: give the model file's path (e.g. model.xml)")
     from pushrecovery.io.run_folder import _first_existing_parent, write_file_atomic
 
     try:

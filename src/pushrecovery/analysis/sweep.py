@@ -19,9 +19,7 @@ import csv
 import dataclasses
 import json
 import math
-import os
 from collections.abc import Iterable
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -270,6 +268,12 @@ def run_sweep(spec: SweepSpec, out: Path, workers: int = 1, progress: bool = Tru
                 f"{out} holds a different sweep ({meta_path}); use another --out folder to start a new one"
             )
     else:
+        if _has_rows(csv_path):
+            # rows of a sweep whose description is gone: nothing says which sweep they are
+            raise PushRecoveryError(
+                f"{csv_path} has rows but {meta_path.name} beside it is missing, so they cannot be told to be "
+                "this sweep's: use another --out folder, or remove the file to start over"
+            )
         try:
             write_file_atomic(meta_path, (json.dumps(meta, indent=2) + "\n").encode(), "sweep description")
         except PushRecoveryError:
@@ -337,17 +341,24 @@ def _drop_torn_row(csv_path: Path) -> None:
             fh.truncate(data.rfind(b"\n") + 1)
 
 
+def _has_rows(csv_path: Path) -> bool:
+    """True if ``csv_path`` exists and has a line after its first (the header)."""
+    if not csv_path.is_file():
+        return False
+    with csv_path.open("rb") as fh:
+        fh.readline()
+        return any(line.strip() for line in fh)
+
+
 def _map(spec: SweepSpec, cells: list[tuple[float, float, int]], workers: int) -> Iterable[dict]:
     groups = _groups(spec, cells)
     if workers == 1 or len(groups) <= 1:
         for g in groups:
             yield from _run_cells(spec, g)
         return
-    # fork keeps start-up cheap; each worker builds its character on its first cell
-    import multiprocessing as mp
+    from pushrecovery.sim.pool import process_pool
 
-    ctx = mp.get_context("fork") if os.name == "posix" else mp.get_context()
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
+    with process_pool(workers) as ex:  # forked: each worker builds its character on its first cell
         futs = [ex.submit(_run_cells, spec, g) for g in groups]
         from concurrent.futures import as_completed
 

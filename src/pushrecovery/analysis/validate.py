@@ -36,9 +36,8 @@ import csv
 import dataclasses
 import json
 import math
-import os
 from collections import defaultdict
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from pathlib import Path
 
 import numpy as np
@@ -231,10 +230,9 @@ def run_validation(
             if bar is not None:
                 bar.update(len(idx))
     else:
-        import multiprocessing as mp
+        from pushrecovery.sim.pool import process_pool
 
-        ctx = mp.get_context("fork") if os.name == "posix" else mp.get_context()
-        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
+        with process_pool(workers) as ex:
             futs = {
                 ex.submit(_simulate_trials, tuple(trials[i] for i in idx), params, v): (idx, r) for idx, r, v in tasks
             }

@@ -53,8 +53,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import multiprocessing as mp
-import os
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -64,6 +62,7 @@ import numpy as np
 from pushrecovery.data.trials import Trial, indices_by_body
 from pushrecovery.errors import PushRecoveryError
 from pushrecovery.params import ModelParams, bounds_of
+from pushrecovery.sim.pool import open_pool, stop_pool
 
 FAILED_OUTCOMES = ("fell", "diverged")
 
@@ -302,9 +301,13 @@ class LocalEvaluator:
         if self.workers == 1 or len(tasks) <= 1:
             return [fn(t) for t in tasks]
         if self._pool is None:
-            ctx = mp.get_context("fork") if os.name == "posix" else mp.get_context()
-            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx)
-        return list(self._pool.map(fn, tasks))
+            self._pool = open_pool(self.workers)
+        try:
+            return list(self._pool.map(fn, tasks))
+        except BaseException:  # an error in a task, or Ctrl-C: the other tasks are not wanted
+            stop_pool(self._pool)
+            self._pool = None
+            raise
 
     def close(self) -> None:
         if self._pool is not None:

@@ -175,6 +175,21 @@ def series_target(trial: Trial, measured: MeasuredTrajectory) -> SeriesTarget:
     return SeriesTarget(velocity=measured.velocity[:n].copy(), step_onset=onset)
 
 
+def series_trial(trials: list[Trial], measured: MeasuredTrajectory) -> Trial | None:
+    """The trial of ``trials`` the series ``measured`` belongs to (:func:`identify_trial`),
+    or None where even the closest one differs from the series by more than
+    :data:`MATCH_TOLERANCE` in peak force or impulse (the series is another trial's)."""
+    if not trials:
+        return None
+    best = identify_trial(trials, measured)
+    if (
+        abs(best.peak_force - measured.peak_force) > MATCH_TOLERANCE * measured.peak_force
+        or abs(best.impulse - measured.impulse) > MATCH_TOLERANCE * measured.impulse
+    ):
+        return None
+    return best
+
+
 def attach_series(trials: list[Trial], data_dir: str | Path | None) -> list[Trial]:
     """``trials`` with the :class:`SeriesTarget` of the series in ``data_dir`` on the trial
     it belongs to (``Trial.series``); unchanged where the folder has no series or no trial
@@ -187,11 +202,8 @@ def attach_series(trials: list[Trial], data_dir: str | Path | None) -> list[Tria
     if not has_series(root):
         return list(trials)
     m = measured_trajectory(root)
-    best = identify_trial(trials, m)
-    if (
-        abs(best.peak_force - m.peak_force) > MATCH_TOLERANCE * m.peak_force
-        or abs(best.impulse - m.impulse) > MATCH_TOLERANCE * m.impulse
-    ):
+    best = series_trial(trials, m)
+    if best is None:
         return list(trials)
     target = series_target(best, m)
     return [replace(t, series=target) if t is best else t for t in trials]

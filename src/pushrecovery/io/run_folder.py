@@ -153,9 +153,7 @@ def staged_output(out: Path, keep_folder: bool = False, owned: tuple[str, ...] =
     created = make_folder(out)
     ok = False
     try:
-        earlier = _marked(out)
-        if _legacy_run_folder(out):  # an older version's outputs: its files as it named them
-            earlier = {p.name for pattern in owned for p in out.glob(pattern) if p.is_file()}
+        earlier = _earlier_outputs(out, owned)
         if (out / MARKER).exists() and not (out / MARKER).is_file():
             raise PushRecoveryError(f"{str(out / MARKER)!r} is not a file: use another output folder")
         tmp = Path(tempfile.mkdtemp(prefix=".partial-", dir=out))
@@ -173,18 +171,7 @@ def staged_output(out: Path, keep_folder: bool = False, owned: tuple[str, ...] =
         kept = {n for n in earlier if (out / n).is_file() and not is_owned(n)}
         (tmp / MARKER).write_text(json.dumps({"written_by": "pushrecovery", "files": sorted(written | kept)}) + "\n")
         written.add(MARKER)
-        for name in sorted(written):
-            dest = out / name
-            if dest.exists() and not dest.is_file():
-                raise PushRecoveryError(
-                    f"cannot write {str(dest)!r}: it is not a regular file (a folder, a pipe or a device); "
-                    "nothing was replaced"
-                )
-            if name != MARKER and dest.exists() and name not in earlier:
-                raise PushRecoveryError(
-                    f"{str(dest)!r} exists and pushrecovery did not write it: move it, or use another output "
-                    "folder; nothing was replaced"
-                )
+        _refuse_destinations(out, written, earlier, "nothing was replaced")
         for name in sorted(written):
             os.replace(tmp / name, out / name)
         for name in sorted(earlier - written):
@@ -198,6 +185,44 @@ def staged_output(out: Path, keep_folder: bool = False, owned: tuple[str, ...] =
         shutil.rmtree(tmp, ignore_errors=True)
         if not ok and not keep_folder:
             remove_created(out, created, tree=True)
+
+
+def _earlier_outputs(out: Path, owned: tuple[str, ...]) -> set[str]:
+    """The files of ``out`` that an earlier run wrote: those its marker lists, or in an
+    older version's folder (no marker) the files matching ``owned``."""
+    earlier = _marked(out)
+    if _legacy_run_folder(out):  # an older version's outputs: its files as it named them
+        earlier = {p.name for pattern in owned for p in out.glob(pattern) if p.is_file()}
+    return earlier
+
+
+def _refuse_destinations(out: Path, names, earlier: set[str], outcome: str) -> None:
+    """A one-line error if a file ``names`` goes to in ``out`` is not a regular file, or is
+    a file that no earlier run wrote (``earlier``; the marker is always pushrecovery's)."""
+    for name in sorted(names):
+        dest = out / name
+        if dest.exists() and not dest.is_file():
+            raise PushRecoveryError(
+                f"cannot write {str(dest)!r}: it is not a regular file (a folder, a pipe or a device); {outcome}"
+            )
+        if name != MARKER and dest.exists() and name not in earlier:
+            raise PushRecoveryError(
+                f"{str(dest)!r} exists and pushrecovery did not write it: move it, or use another output "
+                f"folder; {outcome}"
+            )
+
+
+def check_outputs(out: Path, names, owned: tuple[str, ...] = ()) -> None:
+    """Before a run's work: the one-line error :func:`staged_output` would give at its end
+    for the files ``names`` (a folder, or a file of the user's, where one of them goes),
+    so that no simulation runs for outputs that cannot be written. ``owned`` as for
+    :func:`staged_output`. Nothing is written; a missing ``out`` passes."""
+    check_writable(out)
+    try:
+        if out.is_dir():
+            _refuse_destinations(out, names, _earlier_outputs(out, owned), "nothing was run")
+    except OSError as exc:
+        raise PushRecoveryError(f"output folder {str(out)!r} cannot be used: {exc.strerror or exc}") from None
 
 
 def _check_destination(path: Path) -> None:

@@ -36,6 +36,7 @@ from pushrecovery.data.series import (
     MeasuredTrajectory,
     identify_trial,
     measured_trajectory,
+    series_trial,
 )
 from pushrecovery.data.trials import CAPTURE_RATE, Trial
 from pushrecovery.errors import PushRecoveryError, check_range
@@ -189,11 +190,15 @@ def compare_trajectory(data_dir, trials: list[Trial], params=None, n: int = 20, 
     outcomes (``run_fell``: one bool per run), the RMS and final differences of the mean
     from the measured curve [m] and the SPM result (without its t curve); the mean, s.d.
     and SPM test are over the runs that did not fall or diverge (a fall is not a recovery to
-    compare with a person's; ``fell`` counts them)."""
+    compare with a person's; ``fell`` counts them). None where no trial of ``trials``
+    matches the series (:func:`pushrecovery.data.series.series_trial`): a table without
+    the series' trial has nothing to compare it with."""
     m = measured_trajectory(data_dir)
     if m.time[-1] < window:
         window = float(m.time[-1])
-    trial = identify_trial(trials, m)
+    trial = series_trial(trials, m)
+    if trial is None:
+        return None
     time, curves, outcomes = simulated_trajectories(trial, m, params, n=n, seed=seed, window=window)
     measured_curve = np.interp(time, m.time, m.displacement)
     fell = np.array([o in ("fell", "diverged") for o in outcomes], bool)  # no recovery to compare
