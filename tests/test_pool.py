@@ -14,6 +14,27 @@ def _sleep(s: float) -> float:
     return s
 
 
+def _all_ended(procs, within: float = 10.0) -> bool:
+    """True once every process has ended (its pid is gone, or it has an exit code),
+    within ``within`` seconds: far sooner than the 60 s tasks they were given. (The pool's
+    own thread may reap a worker first, so ``is_alive`` can briefly answer wrongly.)"""
+    import os
+
+    def ended(p) -> bool:
+        try:
+            os.kill(p.pid, 0)
+        except ProcessLookupError:
+            return True
+        return p.exitcode is not None
+
+    deadline = time.monotonic() + within
+    while time.monotonic() < deadline:
+        if all(ended(p) for p in procs):
+            return True
+        time.sleep(0.05)
+    return False
+
+
 def test_stop_pool_cancels_the_queue_and_ends_the_running_tasks():
     pool = open_pool(2)
     futs = [pool.submit(_sleep, 60.0) for _ in range(8)]
@@ -21,9 +42,7 @@ def test_stop_pool_cancels_the_queue_and_ends_the_running_tasks():
     procs = list(pool._processes.values())
     assert len(procs) == 2 and all(p.is_alive() for p in procs)
     stop_pool(pool)
-    for p in procs:
-        p.join(timeout=10)
-    assert not any(p.is_alive() for p in procs)  # not after the 60 s tasks
+    assert _all_ended(procs)
     # every task is cancelled, or (handed to a worker already) ends with the broken pool's
     # error: none of them runs to its end
     for f in futs:
@@ -41,6 +60,4 @@ def test_process_pool_stops_on_an_exception_and_waits_otherwise():
             time.sleep(0.3)
             procs = list(pool._processes.values())
             raise KeyboardInterrupt
-    for p in procs:
-        p.join(timeout=10)
-    assert not any(p.is_alive() for p in procs) and futs[-1].cancelled()
+    assert _all_ended(procs) and futs[-1].cancelled()

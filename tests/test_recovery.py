@@ -376,6 +376,20 @@ def test_softer_ankles_before_the_first_step_let_the_body_sway_more(character):
     assert soft.summary["outcome"] in ("stood", "stepped")  # no fall
 
 
+def test_no_velocity_compensation_before_the_first_step_lets_the_body_yield(character):
+    """``vel_comp_before_step`` scales eq. 11's velocity compensation in double stance
+    before any step: at 1 it is the paper's controller, bit for bit; at 0 the low push
+    from behind moves the body faster before it would step, and it still recovers."""
+    base = default_params()
+    ref = _run(90.0, LOW, character, params=base)
+    same = _run(90.0, LOW, character, params=dataclasses.replace(base, vel_comp_before_step=1.0))
+    assert np.array_equal(same.recording.com, ref.recording.com)
+    free = _run(90.0, LOW, character, params=dataclasses.replace(base, vel_comp_before_step=0.0))
+    before = "peak_com_speed_before_step_m_s"
+    assert free.summary[before] > 1.1 * ref.summary[before]
+    assert free.summary["outcome"] in ("stood", "stepped")  # no fall
+
+
 def test_a_step_delay_lifts_the_foot_that_long_after_the_decision(character):
     """``step_delay`` puts a reaction time between the step decision (TtBoS below T) and
     the lift-off of a step from standing: after the high median push from behind, the

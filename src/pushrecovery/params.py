@@ -67,6 +67,7 @@ class ModelParams:
     closing_distance: float = 0.6
     ankle_damping_before_step: float = 1.0
     step_delay: float = 0.0
+    vel_comp_before_step: float = 1.0
     kp_waist: float = 700.0
     kd_waist: float = 80.0
     kp_hip: float = 700.0
@@ -172,6 +173,12 @@ BOUNDS: dict[str, Bound] = {
     ),
     "step_delay": Bound(
         0.0, 0.5, "s", "from the step decision (TtBoS < T) to lift-off of a step from standing (ours; 0: the paper's)"
+    ),
+    "vel_comp_before_step": Bound(
+        0.0,
+        1.0,
+        "-",
+        "velocity compensation (eq. 11) in double stance before the first step, a fraction of a_VEL (ours; 1: the paper's)",
     ),
     **_gain_bounds(),
 }

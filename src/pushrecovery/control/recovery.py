@@ -532,7 +532,10 @@ class RecoveryController(Controller):
             # eq. 12 acts only while stepping: with the PD targets alone, a body in a wide
             # or staggered stance crept off its hold point at 2-6 cm/s for seconds, the
             # ankles' stiffness barely above gravity's toppling stiffness m g / h there)
-            f_vel = np.array([-self.k_vel * vel[0], -self.k_vel * vel[1], 0.0])
+            # before the first step only a fraction of it (vel_comp_before_step; ours, the
+            # paper's 1 resists the push with the whole body from its first instant)
+            kv = self.k_vel if self.sm.stepped else self.k_vel * p.vel_comp_before_step
+            f_vel = np.array([-kv * vel[0], -kv * vel[1], 0.0])
             if self.sm.stepped:
                 f_vel[0] += self.k_hold * (hold[0] - com[0])
                 f_vel[1] += self.k_hold * (hold[1] - com[1])
