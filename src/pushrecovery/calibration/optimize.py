@@ -48,7 +48,9 @@ to the last bit (and that the stored best point, best cost and history are those
 generations), then goes on. A checkpoint over :data:`CHECKPOINT_MAX_BYTES` or not a regular
 file is refused unread. The strategy's state is thereby never serialised (no
 pickle, which can run code when it is loaded), and a checkpoint written by another
-version of cma or numpy whose generations differ is refused, not followed. The cma
+version of cma or numpy whose generations differ is refused, not followed. (What replay
+cannot check is the stored costs themselves: an edited cost of the last generation, not
+its best, leads the resumed run elsewhere; only re-simulating would tell.) The cma
 package's bound handling needs two or more dimensions: one parameter is searched with a
 second, ignored coordinate (a flat direction of the cost, which CMA-ES leaves alone).
 """
