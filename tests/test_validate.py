@@ -203,3 +203,23 @@ def test_sway_table_on_hand_made_rows():
     lines = sway_markdown(table)
     assert len(lines) == 4 and "| 0 | L | 4 | 0.25 / 0.50 | 3 | 0.200 / 0.070 | 0.800 / 1.800 |" in lines
     assert "n/a / n/a" in lines[3]
+
+
+def test_torque_limits_count_the_ticks_from_the_push_onset_on():
+    """The Anderson check and the figures' samples start at the push: the quiet standing
+    before it (1 s of a trial's run) is not counted."""
+    import numpy as np
+
+    from pushrecovery import simulate
+    from pushrecovery.analysis.validate import EXERTIONS, _trial_result
+    from pushrecovery.data.scenario import trial_scenario
+
+    trial = TRIALS[0]
+    r = simulate(trial_scenario(trial, params=default_params()))
+    res = _trial_result(trial, r)
+    k0 = int(np.searchsorted(r.recording.time, r.scenario.push.start - 1e-9))
+    after = r.recording.n - k0
+    assert 0 < k0 < r.recording.n
+    hip = [ex for ex in EXERTIONS if ex.startswith("hip")]
+    assert len(hip) == 2 and sum(res["within"][ex][0] for ex in hip) == 2 * after  # both sides, every tick
+    assert res["samples"]["hip"].shape == (3, 2 * len(range(0, after, 10)))

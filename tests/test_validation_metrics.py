@@ -178,3 +178,17 @@ def test_plots_write_valid_pngs(tmp_path):
     spm = spm_ttest2(a, b)
     _valid_png(plot_mean_sd(a, b, tmp_path / "mean_sd.png", labels=("measured", "simulated"), spm=spm))
     _valid_png(plot_mean_sd(a, b, tmp_path / "mean_sd_plain.png", labels=("A", "B")))
+
+
+def test_kappa_on_known_cases():
+    """Cohen's kappa: 1 for identical labels, 0 where one labelling is constant, and a
+    hand-computed case: 6 of 8 agree, both rates 1/2, p_e = 1/2, kappa = 0.5."""
+    from pushrecovery.analysis.validate import _kappa
+
+    a = [True, True, True, True, False, False, False, False]
+    assert _kappa(a, a) == 1.0
+    assert _kappa(a, [False] * 8) == 0.0
+    assert _kappa([False] * 4, [False] * 4) == 0.0
+    b = [True, True, True, False, True, False, False, False]
+    assert _kappa(a, b) == pytest.approx(0.5)
+    assert math.isnan(_kappa([], []))

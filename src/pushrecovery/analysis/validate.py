@@ -13,9 +13,12 @@ with the measurements:
 * the same per push direction;
 * lower-limb torques against the Anderson et al. (2007) limits T(θ, ω): the fraction of
   control ticks within the limit, per exertion (hip/knee extension and flexion, ankle
-  plantar- and dorsiflexion), over all trials;
+  plantar- and dorsiflexion), over all trials, from the push onset on (the quiet standing
+  before it, a quarter of a run's ticks, would dilute the share over the limit);
 * step type: among the trials where both stepped, the fraction whose first simulated
-  step is of the human's kind (``CrossoverIndex`` 1: crossover, -1: side step);
+  step is of the human's kind (``CrossoverIndex`` 1: crossover, -1: side step); also
+  over the side and oblique pushes alone (every person side-steps after a push from
+  behind) with Cohen's kappa, which is 0 where the simulation takes one kind only;
 * falls, and ``not_at_rest``: runs that did not fall but were still moving at the end
   (every person came to rest within the trial);
 * the Brier score of the step prediction, mean (p - y)^2 over the trials with y = 1 when
@@ -25,9 +28,10 @@ with the measurements:
   in ``trials.csv``); deterministic, p is 0 or 1 and the score is 1 - accuracy. Every
   other column and figure is that of the trial's first run (seed ``seed``).
 
-The measured trials' series are too few for an SPM comparison of CoM trajectories (one
-trial with a CoM series and a known push): the report says so rather than testing one
-curve against itself.
+CoM trajectories: the one trial with a measured CoM and force series is simulated many
+times with varied body and push, and the runs' curves are tested against the measured
+one with a one-sample SPM{t} on absolute time from the push onset
+(:func:`pushrecovery.validation.trajectories.compare_trajectory`).
 """
 
 from __future__ import annotations
@@ -173,8 +177,12 @@ def _trial_result(trial: Trial, r) -> dict:
         "simulated_step_type": ("crossover" if kinds and kinds[0] == "crossover" else "side") if kinds else "",
         "simulated_step_probability": float(s["n_steps"] > 0),  # over the repeats: run_validation
     }
-    velocity = rec.qvel[:, ch.dadr]
-    checks = check_recording(rec.time, rec.angle, rec.torque, trial.mass, trial.height, DOF_NAMES, velocity)
+    # from the push onset on: the quiet standing before it is not what the limits test
+    push = r.scenario.push
+    k0 = int(np.searchsorted(rec.time, push.start - 1e-9)) if push is not None else 0
+    t_, q_, tau_ = rec.time[k0:], rec.angle[k0:], rec.torque[k0:]
+    velocity = rec.qvel[k0:, ch.dadr]
+    checks = check_recording(t_, q_, tau_, trial.mass, trial.height, DOF_NAMES, velocity)
     # every 10th tick of the hip, knee and ankle flexion hinges, torques scaled to the
     # reference body (T ∝ m h, so the comparison with its limit surface is unchanged)
     scale = (REF_BODY[0] * REF_BODY[1]) / (trial.mass * trial.height)
@@ -182,7 +190,7 @@ def _trial_result(trial: Trial, r) -> dict:
     for joint in ("hip", "knee", "ankle"):
         cols = [DOF_NAMES.index(f"{joint}_{side}_flex") for side in ("r", "l")]
         samples[joint] = np.stack(
-            [rec.angle[::10, cols].ravel(), velocity[::10, cols].ravel(), scale * rec.torque[::10, cols].ravel()]
+            [q_[::10, cols].ravel(), velocity[::10, cols].ravel(), scale * tau_[::10, cols].ravel()]
         )  # (3, n)
     within = {ex: [0, 0.0] for ex in EXERTIONS}
     for c in checks:
@@ -252,6 +260,18 @@ def run_validation(
         )
         results.append(first)
     return results
+
+
+def _kappa(a: list[bool], b: list[bool]) -> float:
+    """Cohen's kappa of two binary labellings of the same items: (p_o - p_e) / (1 - p_e),
+    p_o the observed agreement, p_e the agreement expected from the two label rates; 0
+    where the expected agreement is 1 (one labelling constant and matched), NaN without items."""
+    if not a:
+        return math.nan
+    x, y = np.asarray(a, bool), np.asarray(b, bool)
+    po = float(np.mean(x == y))
+    pe = float(x.mean() * y.mean() + (1 - x.mean()) * (1 - y.mean()))
+    return 0.0 if pe >= 1.0 else (po - pe) / (1.0 - pe)
 
 
 def row_outcome(row: dict) -> dict:
@@ -411,6 +431,16 @@ def summarize(results: list[dict], params: ModelParams) -> dict:
         float(np.mean([r["measured_step_type"] == r["simulated_step_type"] for r in both])) if both else math.nan
     )
     out["crossover_agreement_n"] = len(both)
+    # the same over the side and oblique pushes (after a push from behind every person
+    # side-steps), with Cohen's kappa: 0 where one of the two takes one kind only
+    lateral = [r for r in both if float(r["angle_deg"]) != 90.0]
+    out["crossover_agreement_lateral"] = (
+        float(np.mean([r["measured_step_type"] == r["simulated_step_type"] for r in lateral])) if lateral else math.nan
+    )
+    out["crossover_agreement_lateral_n"] = len(lateral)
+    out["crossover_kappa"] = _kappa(
+        [r["measured_step_type"] == "crossover" for r in both], [r["simulated_step_type"] == "crossover" for r in both]
+    )
     # of those trials, how many began with a crossover: people (CrossoverIndex 1), simulation
     out["crossover_counts"] = {
         "measured": sum(r["measured_step_type"] == "crossover" for r in both),
@@ -594,9 +624,14 @@ def _report(out: Path, s: dict, rejected) -> None:
         "",
         *sway_markdown(s["sway"]),
     ]
-    lines += ["", "## Lower-limb torques within the Anderson (2007) limits (fraction of ticks)", ""]
+    lines += ["", "## Lower-limb torques within the Anderson (2007) limits (fraction of ticks from the push onset)", ""]
     lines += [f"- {k}: {_fmt(v)}" for k, v in s["torque_within_limits"].items()]
-    lines += ["", "Limit surfaces T(θ, ω) with every 10th simulated tick (white under, red over):", ""]
+    lines += [
+        "",
+        "Limit surfaces T(θ, ω) with a random 20 000 of every 10th simulated tick from the push onset "
+        "(white under, red over; the counts in each legend are of that sample):",
+        "",
+    ]
     lines += [f"![{k}](torque_{k}.png)" for k in s["torque_within_limits"] if (out / f"torque_{k}.png").exists()]
     xo = s.get("crossover_counts", {})
     lines += [
@@ -605,7 +640,15 @@ def _report(out: Path, s: dict, rejected) -> None:
         "",
         f"Agreement of the first step's type (`crossover_agreement`): {_fmt(s['crossover_agreement'])} over "
         f"{s['crossover_agreement_n']} trials; of them the people began {xo.get('measured', 'n/a')} with a crossover "
-        f"and the simulation {xo.get('simulated', 'n/a')}.",
+        f"and the simulation {xo.get('simulated', 'n/a')}. Over the side and oblique pushes alone (after a push "
+        f"from behind every person side-steps): {_fmt(s.get('crossover_agreement_lateral', math.nan))} over "
+        f"{s.get('crossover_agreement_lateral_n', 'n/a')} trials; Cohen's kappa "
+        f"{_fmt(s.get('crossover_kappa', math.nan))}"
+        + (
+            " (the simulation took no crossover: the agreement is the share of people who side-stepped)."
+            if xo.get("simulated") == 0
+            else "."
+        ),
         "",
     ]
     tr = s.get("com_trajectory")

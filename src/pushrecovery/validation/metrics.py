@@ -6,8 +6,11 @@
   the person stepped, tn = neither. The paper reports sensitivity 0.88, precision 0.81,
   accuracy 0.74.
 * CoM displacement: MAE, RMSE and Pearson r over paired values.
-* CoM trajectories over time: SPM{t} two-sample test (Pataky 2011) with ``spm1d`` on
-  curves resampled to a common normalised time.
+* CoM trajectories over time: :func:`spm_ttest2`, a two-sample SPM{t} test (Pataky 2011)
+  with ``spm1d``, and :func:`plot_mean_sd`, library functions for two groups of curves;
+  ``validate`` tests its simulated runs against the one measured curve with the
+  one-sample test of :func:`pushrecovery.validation.trajectories.spm_one_sample`, on
+  absolute time from the push onset.
 
 Ratios whose denominator is 0 (no measured steps, no simulated steps, no trials) are
 NaN, as is a correlation with fewer than 2 points or zero variance: undefined, not 0.
