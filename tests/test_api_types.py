@@ -270,3 +270,29 @@ def test_save_takes_an_output_config_or_a_dict_of_its_fields(tmp_path):
     with pytest.raises(PushRecoveryError, match="save's output must be a OutputConfig, got 'none'"):
         r.save(tmp_path / "c", "none")
     assert not (tmp_path / "b").exists() and not (tmp_path / "c").exists()
+
+
+def test_simulate_refuses_a_character_of_another_body():
+    from pushrecovery import BodyConfig, Scenario, SimConfig, simulate
+    from pushrecovery.body.character import make_character
+
+    ch = make_character(BodyConfig(height=1.5, mass=50.0))
+    with pytest.raises(PushRecoveryError, match="scenario's body .* is not the character's"):
+        simulate(Scenario(body=BodyConfig(height=1.75, mass=72.0), sim=SimConfig(duration=0.5)), character=ch)
+
+
+def test_numpy_integers_and_paths_are_taken_where_numbers_and_paths_are():
+    from pathlib import Path
+
+    from pushrecovery.api import load_scenario
+    from pushrecovery.calibration import LocalEvaluator
+    from pushrecovery.io.config_file import OutputConfig
+    from pushrecovery.push.push import PushConfig
+
+    sc, _ = load_scenario(None, {"variability": {"seed": np.int64(3)}, "body": {"height": np.float32(1.7)}})
+    assert sc.variability.seed == 3 and sc.body.height == pytest.approx(1.7)
+    assert LocalEvaluator(np.int64(1)).workers == 1
+    assert type(OutputConfig(width=np.int64(640)).width) is int
+    assert PushConfig(profile="file", file=Path("f.csv")).file == "f.csv"
+    with pytest.raises(PushRecoveryError, match="push file = 3: must be a path"):
+        PushConfig(profile="file", file=3)

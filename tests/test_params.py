@@ -95,3 +95,30 @@ def test_shipped_defaults_are_the_calibrated_file():
     for needed in ("pushrecovery calibrate", "seed", "calibration subjects", "held-out subjects"):
         assert needed in text, needed
     assert 0.8 <= default_params().a_PUSH <= 1.25  # a physical push
+
+
+def test_write_params_writes_what_load_params_reads_numpy_scalars_and_all(tmp_path):
+    import numpy as np
+
+    from pushrecovery.errors import PushRecoveryError
+    from pushrecovery.params import default_params, load_params, write_params
+
+    p = dataclasses.replace(default_params(), T=np.float64(0.6), a1=np.float32(0.4))
+    write_params(p, tmp_path / "p.toml", header="run\x07 1\nsecond line")
+    q = load_params(tmp_path / "p.toml")
+    assert q.T == 0.6 and q.a1 == float(np.float32(0.4)) and q.as_vector().tolist() == p.as_vector().tolist()
+    with pytest.raises(PushRecoveryError, match="cannot write parameter file .*: Is a directory"):
+        write_params(p, tmp_path)
+
+
+def test_the_vector_api_and_loader_name_bad_arguments():
+    p = default_params()
+    with pytest.raises(PushRecoveryError, match="from_vector: 2 values for 1 parameter names"):
+        p.from_vector([1.0, 2.0], ("T",))
+    with pytest.raises(PushRecoveryError, match="unknown parameter 'TT'"):
+        p.as_vector(("TT",))
+    with pytest.raises(PushRecoveryError, match="no gains for joint 'neck'"):
+        p.gains("neck")
+    with pytest.raises(PushRecoveryError, match="load_params needs a file path, got None"):
+        load_params(None)
+    assert p.from_vector(p.as_vector(("T", "a1")), ("T", "a1")) == p

@@ -142,3 +142,17 @@ def test_each_result_saves_the_model_its_own_run_left(tmp_path):
     m = mujoco.MjModel.from_xml_string((tmp_path / "a" / "model.xml").read_text())
     assert m.geom_friction[a.character.foot_geoms[0], 0] == pytest.approx(mu)
     np.testing.assert_allclose(m.actuator_gainprm[:, 0], a.events.final_kp, rtol=1e-5)  # the XML keeps 6 digits
+
+
+def test_a_standing_run_on_a_reused_character_is_that_of_a_fresh_one():
+    """A recovery run leaves its last PD gains in the character's model; a standing run on
+    the same character afterwards runs as on a fresh character, to the last bit."""
+    ch = make_character(BodyConfig())
+    simulate(
+        Scenario(push=PushConfig(force=150.0, duration=0.75, angle=0.0), sim=SimConfig(duration=2.0)), character=ch
+    )
+    assert not np.array_equal(ch.model.actuator_gainprm[:, 0], ch.kp0)  # the recovery run's gains
+    std = Scenario(controller="standing", push=PushConfig(force=60.0, duration=0.3), sim=SimConfig(duration=1.5))
+    fresh, reused = simulate(std), simulate(std, character=ch)
+    assert np.array_equal(fresh.recording.com, reused.recording.com)
+    assert fresh.summary["final_com_displacement_m"] == reused.summary["final_com_displacement_m"]

@@ -483,3 +483,27 @@ def test_an_output_path_that_leads_into_the_data_folder_is_refused(tmp_path, com
     rc, _, err = run_cli([command, "--trials", tmp_path, "--out", f"{tmp_path}/new/..", "--quiet"])
     assert rc == 2 and err.count("\n") == 1 and "is the trial data's folder" in err, err
     assert path.read_bytes() == before
+
+
+def test_the_split_and_sample_helpers_name_bad_arguments():
+    from pushrecovery.data.trials import stratified_sample, subject_split
+
+    trials = [
+        Trial(f"S{i}", 0, "PL90_1", "L", 90.0, 70.0, 1.7, bool(i % 2), 15.0, 55.0, 0.6, None, 0.8, 0.2, 0.0, 0.02, 0)
+        for i in range(4)
+    ]
+    for args, message in (
+        ((trials, "0.3", 0), "validation fraction = '0.3': must be a number between 0 and 1"),
+        ((trials, 0.3, -1), "seed = -1: must be an integer >= 0"),
+        (([1, 2], 0.3, 0), "expected Trials"),
+    ):
+        with pytest.raises(PushRecoveryError, match=message):
+            subject_split(*args)
+    for args, message in (
+        ((trials, 2.5, 0), "sample size 2.5: must be an integer >= 1"),
+        ((trials, 3, 1.5), "seed = 1.5"),
+    ):
+        with pytest.raises(PushRecoveryError, match=message):
+            stratified_sample(*args)
+    with pytest.raises(PushRecoveryError, match="load_trials needs a trial table or its folder, got 3"):
+        load_trials(3)

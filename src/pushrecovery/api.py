@@ -199,6 +199,11 @@ def simulate(scenario: Scenario | None = None, character: Character | None = Non
     if character is not None:
         check_instance("simulate's character", character, Character, "build one with make_character(body)")
     scenario = scenario or Scenario()
+    if character is not None and (scenario.body, scenario.physics) != (character.body, character.physics):
+        raise PushRecoveryError(
+            f"simulate: the scenario's body {scenario.body} is not the character's {character.body} (or their "
+            "physics differ): pass no character, or one built with make_character(scenario.body, scenario.physics)"
+        )
     ch = character or make_character(scenario.body, scenario.physics)
     push = resolve_push(scenario.push, ch, gain=scenario.params.a_PUSH) if scenario.push is not None else None
     sim = Simulation(ch, make_controller(scenario, ch), push, scenario.sim, scenario.variability)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -98,17 +99,33 @@ class ModelParams:
 
     def as_vector(self, names: tuple[str, ...] | None = None) -> np.ndarray:
         """Values of ``names`` (default: all) as a flat vector."""
-        return np.array([getattr(self, n) for n in (names or self.names())], float)
+        names = _known_names(names or self.names())
+        return np.array([getattr(self, n) for n in names], float)
 
     def from_vector(self, x: np.ndarray, names: tuple[str, ...] | None = None) -> ModelParams:
-        """A copy with ``names`` set from the flat vector ``x``."""
-        names = names or self.names()
-        return dataclasses.replace(self, **{n: float(v) for n, v in zip(names, x, strict=True)})
+        """A copy with ``names`` set from the flat vector ``x`` (one value per name)."""
+        names = _known_names(names or self.names())
+        values = np.asarray(x, float).ravel()
+        if values.size != len(names):
+            raise PushRecoveryError(f"from_vector: {values.size} values for {len(names)} parameter names")
+        return dataclasses.replace(self, **{n: float(v) for n, v in zip(names, values, strict=True)})
 
     def gains(self, joint: str, swing: bool = False) -> tuple[float, float]:
         """(Kp, Kd) of a joint kind at the reference body [N·m/rad, N·m·s/rad]."""
         key = f"swing_{joint}" if swing and f"kp_swing_{joint}" in BOUNDS else joint
+        if f"kp_{key}" not in BOUNDS:
+            kinds = ", ".join(j for j in _GAIN_JOINTS if not j.startswith("swing_"))
+            raise PushRecoveryError(f"no gains for joint {joint!r}: the joints with gains are {kinds}")
         return getattr(self, f"kp_{key}"), getattr(self, f"kd_{key}")
+
+
+def _known_names(names) -> tuple[str, ...]:
+    """``names`` as a tuple, each a ModelParams field (else a one-line error)."""
+    names = (names,) if isinstance(names, str) else tuple(names)
+    unknown = [n for n in names if n not in BOUNDS]
+    if unknown:
+        raise PushRecoveryError(f"unknown parameter {unknown[0]!r}: the parameters are {', '.join(BOUNDS)}")
+    return names
 
 
 def bounds_of(names: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
@@ -228,8 +245,13 @@ def load_params(path, base: ModelParams | None = None) -> ModelParams:
     unknown key, or a table beside ``[params]`` that is not one of a scenario file's
     (:data:`SCENARIO_TABLES`), is an error naming it and what is allowed.
     """
+    from pushrecovery.errors import check_instance
     from pushrecovery.io.config_file import dataclass_from_mapping, read_toml
 
+    if not isinstance(path, str | os.PathLike):
+        raise PushRecoveryError(f"load_params needs a file path, got {path!r}")
+    if base is not None:
+        check_instance("load_params' base", base, ModelParams)
     data = read_toml(path)
     if isinstance(data.get("params"), dict):
         # a parameter file, or a scenario file whose [params] table is taken
@@ -248,9 +270,23 @@ def load_params(path, base: ModelParams | None = None) -> ModelParams:
 
 
 def write_params(params: ModelParams, path, header: str = "") -> None:
-    """Write ``params`` as a TOML ``[params]`` table (``header`` lines become comments)."""
-    lines = [f"# {h}" for h in header.splitlines()] + ["[params]"]
+    """Write ``params`` as a TOML ``[params]`` table (``header`` lines become comments;
+    control characters in it, which TOML comments cannot hold, become spaces). Values are
+    written as Python floats (``repr``: exact), numpy scalars included. An unwritable path
+    is a one-line error."""
+    from pushrecovery.errors import check_instance
+
+    check_instance("write_params' params", params, ModelParams)
+    if not isinstance(header, str):
+        raise PushRecoveryError(f"write_params' header must be a string, got {header!r}")
+    clean = "".join(c if c in "\n\t" or ord(c) >= 32 and ord(c) != 127 else " " for c in header)
+    lines = [f"# {h}" for h in clean.splitlines()] + ["[params]"]
     for n in ModelParams.names():
         b = BOUNDS[n]
-        lines.append(f"{n} = {getattr(params, n)!r}  # [{b.unit}] {b.doc}")
-    Path(path).write_text("\n".join(lines) + "\n")
+        lines.append(f"{n} = {float(getattr(params, n))!r}  # [{b.unit}] {b.doc}")
+    try:
+        Path(path).write_text("\n".join(lines) + "\n")
+    except OSError as exc:
+        raise PushRecoveryError(f"cannot write parameter file {str(path)!r}: {exc.strerror or exc}") from None
+    except TypeError:
+        raise PushRecoveryError(f"write_params' path must be a file path, got {path!r}") from None

@@ -483,7 +483,8 @@ def _save_figure(fig, png: Path) -> None:
 
 def _plot_probability_map(probs: dict, forces: list, durs: list, png: Path, title: str) -> None:
     """Colour: the probability that a push is not stood (a step or a fall); text: the
-    percentages of runs that stepped and recovered / fell."""
+    percentages of runs that stepped and recovered / fell; hatching: cells where runs
+    fell (a fall and a step share the colour scale, so the falls are marked apart)."""
     import matplotlib.pyplot as plt
     from matplotlib.patches import Rectangle
 
@@ -497,13 +498,14 @@ def _plot_probability_map(probs: dict, forces: list, durs: list, png: Path, titl
         moved[i, j] = p["stepped"] + fell
         colour = "white" if moved[i, j] > 0.6 else "black"
         ax.text(j, i, f"{100 * p['stepped']:.0f}/{100 * fell:.0f}", ha="center", va="center", fontsize=7, color=colour)
-        if fell > 0:  # a cell where some run fell: outlined, whatever its colour
-            ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1.0, 1.0, fill=False, ec="black", lw=1.5))
+        if fell > 0:  # a cell where some run fell: hatched in a colour off the red scale
+            hatch = "xxx" if fell >= 0.5 else "///"
+            ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1.0, 1.0, fill=False, ec="tab:cyan", lw=1.5, hatch=hatch))
             any_fall = True
     im = ax.imshow(moved, origin="lower", cmap="YlOrRd", vmin=0.0, vmax=1.0, aspect="auto")
     fig.colorbar(im, ax=ax, label="probability of a step or a fall")
     _grid_axes(ax, forces, durs)
     n = int(max(p["n"] for p in probs.values()))
-    outlined = "; outlined: some runs fell" if any_fall else ""
+    outlined = "\nhatched: some runs fell (/// under half of them, xxx half or more)" if any_fall else ""
     ax.set_title(f"{title}\n% of {n} runs per cell that stepped and recovered / fell{outlined}", fontsize=9)
     _save_figure(fig, png)

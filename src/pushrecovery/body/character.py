@@ -35,6 +35,8 @@ class Character:
         floor_geom: geom id of the floor, -1 without ground.
         com_height: whole-body CoM height in the standing pose [m].
         leg_length: hip-joint height in the standing pose, l of eq. 2 [m].
+        kp0, kd0: (25,) PD gains of the compiled model's actuators (a controller changes
+            the model's; a standing controller puts these back).
     """
 
     model: mujoco.MjModel
@@ -50,6 +52,8 @@ class Character:
     com_height: float = field(init=False)
     leg_length: float = field(init=False)
     qpos_stand: np.ndarray = field(init=False)
+    kp0: np.ndarray = field(init=False)
+    kd0: np.ndarray = field(init=False)
 
     def __post_init__(self) -> None:
         m = self.model
@@ -61,6 +65,8 @@ class Character:
         assert (act == np.arange(len(DOFS))).all(), "actuators must follow DOFS order"
         self.foot_bodies = np.array([m.body(n).id for n in names.FEET])
         self.foot_geoms = np.array([m.geom(n).id for n in names.FOOT_GEOMS])
+        self.kp0 = m.actuator_gainprm[:, 0].copy()  # as control.pd.actuator_gains reads them
+        self.kd0 = -m.actuator_biasprm[:, 2].copy()
         try:
             self.floor_geom = m.geom(names.FLOOR_GEOM).id
         except KeyError:

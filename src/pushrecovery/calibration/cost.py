@@ -53,6 +53,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -290,9 +291,9 @@ class LocalEvaluator:
     """
 
     def __init__(self, workers: int = 1) -> None:
-        if not isinstance(workers, int) or workers < 1:
+        if isinstance(workers, bool) or not isinstance(workers, numbers.Integral) or workers < 1:
             raise PushRecoveryError(f"workers = {workers!r}: must be an integer >= 1")
-        self.workers = workers
+        self.workers = int(workers)
         self._pool: ProcessPoolExecutor | None = None
 
     def map(self, fn: Callable, tasks: Sequence) -> list:

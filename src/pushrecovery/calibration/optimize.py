@@ -60,6 +60,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import numbers
 import os
 import tempfile
 from collections.abc import Sequence
@@ -71,7 +72,7 @@ import numpy as np
 
 from pushrecovery.calibration.cost import CostWeights, LocalEvaluator, particle_costs, vector_params
 from pushrecovery.data.trials import Trial
-from pushrecovery.errors import PushRecoveryError
+from pushrecovery.errors import PushRecoveryError, check_instance, short_repr
 from pushrecovery.params import BOUNDS, ModelParams, bounds_of, default_params
 
 #: PSO options of the reference implementation (PySwarms GlobalBestPSO).
@@ -167,6 +168,11 @@ def _atomic_write(path: Path, data: bytes) -> None:
     write_file_atomic(path, data, "checkpoint")
 
 
+def _as_int(v):
+    """``v`` as an int if it is an integer of any kind (not a bool), else unchanged."""
+    return int(v) if isinstance(v, numbers.Integral) and not isinstance(v, bool) else v
+
+
 def _fingerprint(**parts) -> str:
     """A hash of everything that defines the optimisation problem and run."""
     text = json.dumps({k: repr(v) for k, v in sorted(parts.items())}, sort_keys=True)
@@ -186,7 +192,13 @@ def check_bounds(names: tuple[str, ...], bounds) -> tuple[np.ndarray, np.ndarray
     glo, ghi = bounds_of(names)
     if bounds is None:
         return glo, ghi
-    lo, hi = (np.array(b, float).reshape(len(names)) for b in bounds)
+    try:
+        lo, hi = (np.array(b, float).reshape(len(names)) for b in bounds)
+    except (TypeError, ValueError):
+        raise PushRecoveryError(
+            f"calibrate: bounds must be (lower, upper), each {len(names)} numbers (one per name), got "
+            f"{short_repr(bounds)}"
+        ) from None
     for n, a, b, ga, gb in zip(names, lo, hi, glo, ghi, strict=True):
         if not (math.isfinite(a) and math.isfinite(b) and ga <= a < b <= gb):
             u = f" {BOUNDS[n].message_unit}" if BOUNDS[n].message_unit else ""
@@ -261,6 +273,7 @@ def calibrate(
     if optimizer not in OPTIMIZERS:
         raise PushRecoveryError(f"calibrate: optimizer {optimizer!r} is not one of {', '.join(OPTIMIZERS)}")
     min_particles = 2 if optimizer == "cma" else 1
+    n_particles, iters, seed = (_as_int(v) for v in (n_particles, iters, seed))  # numpy integers too
     if not isinstance(n_particles, int) or n_particles < min_particles:
         raise PushRecoveryError(f"calibrate: n_particles = {n_particles!r}: must be an integer >= {min_particles}")
     if not isinstance(iters, int) or iters < 1:
@@ -270,10 +283,22 @@ def calibrate(
     trials = list(trials)
     if not trials:
         raise PushRecoveryError("calibrate: no trials to calibrate on")
+    bad = next((t for t in trials if not isinstance(t, Trial)), None)
+    if bad is not None:
+        raise PushRecoveryError(f"calibrate: the trials must be Trials (from load_trials), got {short_repr(bad)}")
     base_params = base_params or default_params()
     weights = weights or CostWeights()
     sim = sim if sim is not None else SimConfig()
     evaluator = evaluator or LocalEvaluator(1)
+    check_instance("calibrate's base_params", base_params, ModelParams)
+    check_instance("calibrate's weights", weights, CostWeights)
+    check_instance("calibrate's sim", sim, SimConfig)
+    if not callable(getattr(evaluator, "map", None)):
+        raise PushRecoveryError(
+            f"calibrate's evaluator must be a LocalEvaluator or DaskEvaluator, got {short_repr(evaluator)}"
+        )
+    if not isinstance(options, dict | None):
+        raise PushRecoveryError(f"calibrate's options must be a dict, got {short_repr(options)}")
     options = dict(options or {})
     fingerprint = _fingerprint(
         optimizer=optimizer,
@@ -476,8 +501,18 @@ def _run_cma(cost, lo, hi, n_particles, iters, seed, options, base_params, names
     span = hi - lo
     dim = max(len(names), 2)  # cma's bounds need >= 2 dimensions: pad one parameter
     opts = dict(options)
-    sigma0 = float(opts.pop("sigma0", CMA_SIGMA0))
+    try:
+        sigma0 = float(opts.pop("sigma0", CMA_SIGMA0))
+    except (TypeError, ValueError):
+        raise PushRecoveryError(f"calibrate: CMA-ES option sigma0 = {options['sigma0']!r}: must be a number") from None
+    if not (math.isfinite(sigma0) and sigma0 > 0.0):
+        raise PushRecoveryError(f"calibrate: CMA-ES option sigma0 = {sigma0!r}: must be a number > 0")
     copts = cma.CMAOptions()
+    unknown = sorted(k for k in opts if k not in copts)
+    if unknown:
+        raise PushRecoveryError(
+            f"calibrate: unknown CMA-ES option(s) {', '.join(map(repr, unknown))} (sigma0 or a cma.CMAOptions key)"
+        )
     copts.set({"verbose": -9, "verb_disp": 0, "verb_log": 0, "verb_time": False})
     copts.set(opts)
     copts.set({"seed": seed + 1, "bounds": [[0.0] * dim, [1.0] * dim], "popsize": n_particles})

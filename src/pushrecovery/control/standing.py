@@ -16,6 +16,7 @@ from pushrecovery.body.character import Character
 from pushrecovery.body.joints import N_DOF
 from pushrecovery.control.base import STANDING, Command, Controller
 from pushrecovery.control.gravity import GravityCompensation
+from pushrecovery.control.pd import set_actuator_gains
 
 
 class StandingController(Controller):
@@ -29,9 +30,11 @@ class StandingController(Controller):
     def __init__(self, character: Character, gravity_compensation: bool = True):
         self.character = character
         m = character.model
-        # the soles at the body's own friction (a recovery controller built on the same
-        # character before may have set them from its stickiness S)
+        # the soles at the body's own friction and the actuators at the compiled gains (a
+        # recovery controller run on the same character before may have set them from its
+        # stickiness S and left its last gains)
         m.geom_friction[character.foot_geoms, 0] = character.body.friction
+        set_actuator_gains(m, character.kp0, character.kd0)
         upper = [m.body(n).id for n in names.UPPER_BODY]
         self.gravity = GravityCompensation(m, upper, character.dadr) if gravity_compensation else None
         if self.gravity is not None:

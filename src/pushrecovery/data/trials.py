@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import csv
 import math
+import numbers
 import os
 import re
 from dataclasses import dataclass, field
@@ -292,6 +293,8 @@ def load_trials(path: str | Path | None = None, strict: bool = True):
         PushRecoveryError: one line naming the file, the row (1-based data row, or
             ``header``) and the column.
     """
+    if path is not None and not isinstance(path, str | os.PathLike):
+        raise PushRecoveryError(f"load_trials needs a trial table or its folder, got {path!r}")
     p = Path(path) if path is not None else default_data_dir()
     if p.is_dir():
         p = p / TRIALS_FILE
@@ -401,6 +404,22 @@ def indices_by_body(trials: list[Trial]) -> list[list[int]]:
     return list(groups.values())
 
 
+def _seed_argument(seed) -> int:
+    """A seed: an integer >= 0 (numpy's too), as an int."""
+    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or seed < 0:
+        raise PushRecoveryError(f"seed = {seed!r}: must be an integer >= 0")
+    return int(seed)
+
+
+def _trial_list(trials) -> list[Trial]:
+    """``trials`` as a list, each a :class:`Trial` (else a one-line error)."""
+    trials = list(trials)
+    bad = next((t for t in trials if not isinstance(t, Trial)), None)
+    if bad is not None:
+        raise PushRecoveryError(f"expected Trials (from load_trials), got {bad!r}")
+    return trials
+
+
 def subject_split(trials: list[Trial], fraction: float, seed: int) -> tuple[list[Trial], list[Trial]]:
     """Split trials subject-wise into (calibration, validation).
 
@@ -409,10 +428,10 @@ def subject_split(trials: list[Trial], fraction: float, seed: int) -> tuple[list
     ``numpy.random.default_rng(seed)`` from the sorted subject ids: the split depends on
     the seed and the set of subjects only. Both lists keep the input order.
     """
-    if not 0.0 < float(fraction) < 1.0:
-        raise PushRecoveryError(
-            f"validation fraction = {fraction!r} is out of range: must be between 0 and 1 (exclusive)"
-        )
+    if isinstance(fraction, bool) or not isinstance(fraction, numbers.Real) or not 0.0 < float(fraction) < 1.0:
+        raise PushRecoveryError(f"validation fraction = {fraction!r}: must be a number between 0 and 1 (exclusive)")
+    seed = _seed_argument(seed)
+    trials = _trial_list(trials)
     subjects = sorted({t.subject for t in trials})
     if len(subjects) < 2:
         raise PushRecoveryError(f"a subject-wise split needs at least 2 subjects, the trials have {len(subjects)}")
@@ -433,8 +452,10 @@ def stratified_sample(trials: list[Trial], n: int, seed: int) -> list[Trial]:
     of them steppers, where a plain random draw can miss a direction. Deterministic in ``seed``
     and the input.
     """
-    if n < 1:
-        raise PushRecoveryError(f"sample size {n!r}: must be at least 1")
+    if isinstance(n, bool) or not isinstance(n, numbers.Integral) or n < 1:
+        raise PushRecoveryError(f"sample size {n!r}: must be an integer >= 1")
+    seed = _seed_argument(seed)
+    trials = _trial_list(trials)
     rng = np.random.default_rng(seed)
     cells: dict[float, dict[str, list[Trial]]] = {}
     for t in trials:

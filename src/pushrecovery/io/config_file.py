@@ -12,11 +12,14 @@ file's own folder, not to the current directory.
 from __future__ import annotations
 
 import dataclasses
+import numbers
 import tomllib
 import typing
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from pushrecovery.body.model import OFFSCREEN_SIZE
 from pushrecovery.errors import PushRecoveryError, check_bool, check_range, check_real
@@ -46,10 +49,11 @@ class OutputConfig:
         for name, size in zip(("width", "height"), OFFSCREEN_SIZE, strict=True):
             top = size - size % 16  # within the model's offscreen framebuffer
             v = getattr(self, name)
-            if not isinstance(v, int) or isinstance(v, bool):
+            if not isinstance(v, numbers.Integral) or isinstance(v, bool | np.bool_):
                 raise PushRecoveryError(f"video {name} = {v!r}: must be a whole number of pixels (e.g. 640)")
             if v < 64 or v > top or v % 16:
                 raise PushRecoveryError(f"video {name} = {v!r} pixels: must be a multiple of 16 between 64 and {top}")
+            object.__setattr__(self, name, int(v))  # a numpy integer: the renderer takes an int
 
 
 #: the keys of a scenario file's tables that hold file paths
@@ -111,7 +115,7 @@ def _check_type(key: str, value: Any, hint, where: str) -> None:
     if value is None and type(None) in allowed:
         return
     if bool in allowed:
-        if not isinstance(value, bool):
+        if not isinstance(value, bool | np.bool_):
             raise PushRecoveryError(f"{key} in {where} must be true or false, got {value!r}")
         return
     if str in allowed:
@@ -119,5 +123,6 @@ def _check_type(key: str, value: Any, hint, where: str) -> None:
             raise PushRecoveryError(f"{key} in {where} must be a string, got {value!r}")
         return
     if float in allowed or int in allowed:
-        if isinstance(value, bool) or not isinstance(value, int | float):
+        # numpy numbers too (an np.int64 is neither an int nor a float)
+        if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Real):
             raise PushRecoveryError(f"{key} in {where} must be a number, got {value!r}")

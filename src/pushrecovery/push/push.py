@@ -13,6 +13,7 @@ and contacts that acts on the character.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -89,6 +90,11 @@ class PushConfig:
             check_range("push duration", self.duration, 0.0, 60.0, unit="s", lo_open=True)
         check_finite("push angle", self.angle)
         check_range("push start", self.start, 0.0, None, unit="s")
+        if self.file is not None:
+            if isinstance(self.file, os.PathLike):
+                object.__setattr__(self, "file", os.fspath(self.file))  # a Path: stored as its string
+            if not isinstance(self.file, str):
+                raise PushRecoveryError(f"push file = {self.file!r}: must be a path (a string or a Path)")
         if self.profile == "file" and not self.file:
             raise PushRecoveryError("profile 'file' needs a force file: push.file (--force-file PATH)")
         if self.profile != "file" and self.file:

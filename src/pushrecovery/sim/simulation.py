@@ -73,7 +73,9 @@ class Simulation:
     """Runs ``controller`` on ``character`` under an optional ``push``.
 
     Args:
-        character: built character (its model is not modified).
+        character: built character. Its controllers change its model's PD gains and sole
+            friction (the run's own values end up in :class:`RunEvents`); a standing
+            controller puts the compiled gains and the body's friction back.
         controller: gives a :class:`~pushrecovery.control.base.Command` each tick.
         push: the push (a :class:`~pushrecovery.push.push.PushConfig`, resolved on this
             character as given: :func:`pushrecovery.api.simulate` also scales it by the

@@ -53,12 +53,40 @@ def plot_run(result, path: Path) -> None:
             label="TtBoS (< 0: CoM outside the support; clipped to [-1, 3] s)",
         )
         ax.axhline(threshold, color="k", ls="--", lw=1, label=f"threshold T = {threshold:.2f} s")
-        for st in result.summary.get("steps", []):
-            ax.axvspan(st["liftoff_s"], st["touchdown_s"], color="tab:blue", alpha=0.15, lw=0)
-            ax.text(st["liftoff_s"], 2.8, f"{st['foot'][0].upper()} {st.get('kind', '')}", fontsize=7, va="top")
+        gate = rec.extras.get("step_ttbos_s")
+        if gate is not None:
+            # after a step, a step also needs the margin of stability below restep_mos:
+            # where that holds a step back, TtBoS below T starts none
+            held = (gate >= 99.0) & (ttb < threshold) & (rec.state == 0)
+            if held.any():
+                ax.fill_between(
+                    t,
+                    -1.05,
+                    3.05,
+                    where=held,
+                    color="tab:green",
+                    alpha=0.12,
+                    lw=0,
+                    label="no step: the margin of stability holds it (re-step gate)",
+                )
+        for i, st in enumerate(result.summary.get("steps", [])):
+            ax.axvspan(
+                st["liftoff_s"],
+                st["touchdown_s"],
+                color="tab:blue",
+                alpha=0.15,
+                lw=0,
+                label="swing (lift-off to touch-down)" if i == 0 else None,
+            )
+            # the foot, and the kind where it is not the plain planned step
+            kind = st.get("kind", "")
+            text = st["foot"][0].upper() + ("" if kind in ("side", "") else f" {kind}")
+            ax.text(st["liftoff_s"], 2.8, text, fontsize=7, va="top")
+        if push is not None:
+            ax.axvspan(push.start, push.start, color="tab:red", alpha=0.08, lw=0, label="push")
         ax.set_ylabel("time to BoS boundary [s]")
         ax.set_ylim(-1.05, 3.05)
-        ax.legend(loc="lower right", fontsize=8)
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.28), ncol=2, fontsize=7, frameon=False)
     axes[-1].set_xlabel("time [s]")
     fall = result.summary.get("fall_time_s")
     for a in axes:

@@ -2,7 +2,10 @@
 
 Frames are rendered from the recorded ``qpos`` with ``mj_forward``, never from a live
 simulation. The camera follows the CoM horizontally; the push is drawn as a red arrow
-pointing at its point of application, its length proportional to the force.
+pointing at its point of application, its length proportional to the force (0.15 m +
+0.5 m per 100 N, at most 0.6 H). The swing path drawn ahead of the foot is the recorded
+sequence of swing targets to the end of the present swing: hindsight, with the target
+re-evaluations of the swing's first 70 % in it.
 """
 
 from __future__ import annotations
@@ -32,6 +35,9 @@ def _arrow(scene: mujoco.MjvScene, start: np.ndarray, end: np.ndarray, width: fl
         g, mujoco.mjtGeom.mjGEOM_ARROW, np.zeros(3), np.zeros(3), np.zeros(9), np.asarray(rgba, np.float32)
     )
     mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_ARROW, width, start, end)
+    # MuJoCo (4.0.1) draws an arrow at half the length mjv_connector gives it (measured in
+    # an empty scene: a 1 m connector was drawn 0.5 m long): the tip must reach ``end``
+    g.size[2] *= 2.0
     scene.ngeom += 1
 
 
@@ -93,7 +99,7 @@ def render_frames(
             if push is not None and fn > 1e-6:
                 b = push.body
                 p = d.xpos[b] + d.xmat[b].reshape(3, 3) @ push.local_point
-                length = 0.15 + 0.5 * fn / 100.0
+                length = min(0.15 + 0.5 * fn / 100.0, 0.6 * H)  # capped: in frame up to any force
                 _arrow(renderer.scene, p - length * f / fn, p, 0.03, (0.9, 0.1, 0.1, 1.0))
             if decorate is not None:
                 decorate(renderer.scene, d, k)
@@ -180,7 +186,8 @@ def balance_overlay(character, rec):
             _dot(scene, [tx, ex["step_target_y_m"][k], z], 0.045, (0.2, 0.4, 1.0, 0.8))
             # the swing path from here on: the recorded desired swing positions
             j = k
-            while j < rec.n and np.isfinite(ex["swing_x_m"][j]) and j < k + 200:
+            # (to the end of this swing: a re-step at touch-down goes on without a gap)
+            while j < rec.n and np.isfinite(ex["swing_x_m"][j]) and j < k + 200 and rec.state[j] == rec.state[k]:
                 if (j - k) % 4 == 0:
                     _dot(
                         scene,
