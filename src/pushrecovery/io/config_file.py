@@ -1,10 +1,13 @@
 """Load frozen configuration dataclasses from TOML, failing loudly on unknown keys.
 
-A scenario file has up to five tables: ``[body]``, ``[push]``, ``[sim]``, ``[physics]``
-and ``[output]``, whose keys are the fields of :class:`~pushrecovery.body.model.BodyConfig`,
-:class:`~pushrecovery.push.push.PushConfig`, :class:`~pushrecovery.sim.config.SimConfig`,
-:class:`~pushrecovery.body.model.PhysicsConfig` and :class:`OutputConfig`. Any other
-table or key is an error that names it and lists the known ones. A relative path in a
+A scenario file has up to seven tables: ``[body]``, ``[push]``, ``[sim]``, ``[physics]``,
+``[params]``, ``[variability]`` and ``[output]``, whose keys are the fields of
+:class:`~pushrecovery.body.model.BodyConfig`, :class:`~pushrecovery.push.push.PushConfig`,
+:class:`~pushrecovery.sim.config.SimConfig`, :class:`~pushrecovery.body.model.PhysicsConfig`,
+:class:`~pushrecovery.params.ModelParams`, :class:`~pushrecovery.sim.variability.Variability`
+and :class:`OutputConfig`, and a top-level ``controller`` key (read by
+:func:`pushrecovery.api.load_scenario`). Any other table or key is an error that names it
+and lists the known ones. A relative path in a
 scenario file (the keys of :data:`PATH_KEYS`, such as ``[push] file``) is relative to the
 file's own folder, not to the current directory.
 """
