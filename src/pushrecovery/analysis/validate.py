@@ -174,7 +174,9 @@ def _trial_result(trial: Trial, r) -> dict:
         # from push onset; empty: never at rest by the end of the 5 s run (or fell)
         "simulated_time_to_rest_s": "" if s["time_to_rest_s"] is None else s["time_to_rest_s"],
         "measured_step_type": {1: "crossover", -1: "side", 0: ""}[trial.crossover],
-        "simulated_step_type": ("crossover" if kinds and kinds[0] == "crossover" else "side") if kinds else "",
+        # the first step's kind: side or crossover for a planned step; a first "step" that
+        # is a foot lift no controller planned is "passive" (it matches neither of people's)
+        "simulated_step_type": (kinds[0] if kinds[0] in ("side", "crossover", "passive") else "side") if kinds else "",
         "simulated_step_probability": float(s["n_steps"] > 0),  # over the repeats: run_validation
     }
     # from the push onset on: the quiet standing before it is not what the limits test
