@@ -99,6 +99,44 @@ def test_joint_stage_takes_the_gains_and_the_model_stage_any_parameter(tmp_path)
         assert rc == 2 and "cannot calibrate" not in err and str(missing) in err, err
 
 
+def test_the_joint_stage_runs_end_to_end(tmp_path):
+    """``--stage joint`` (eqs. 13-15) on a tiny budget: it writes its files, and the cost it
+    reports is the joint-stage cost of the gains it wrote (a check of the model stage's
+    weights type once stopped it before any simulation)."""
+    if not (DATA / "trials.csv").is_file():
+        pytest.skip(f"the push-trial data ({DATA}) is absent: set PUSHRECOVERY_DATA to its folder")
+    out = tmp_path / "joint"
+    argv = ["calibrate", "--stage", "joint", "--trials", DATA, "--names", "kp_hip,kd_hip", "--particles", "2"]
+    argv += ["--iters", "1", "--max-trials", "2", "--sim-duration", "2", "--workers", "1", "--out", out, "--quiet"]
+    rc, _, err = run_cli(argv)
+    assert rc == 0, err
+    assert {"params.toml", "calibration.json", "history.png"} <= {p.name for p in out.iterdir()}
+    doc = json.loads((out / "calibration.json").read_text())
+    p = load_params(out / "params.toml")
+    assert doc["stage"] == "joint" and [p.kp_hip, p.kd_hip] == doc["values"]
+
+
+def test_a_lost_dask_scheduler_is_a_one_line_error():
+    """A scheduler or its workers gone mid-calibration: one line that says the checkpoint
+    is kept, not distributed's traceback."""
+    from distributed.client import FutureCancelledError
+
+    from pushrecovery.calibration.cost import DaskEvaluator
+    from pushrecovery.errors import PushRecoveryError
+
+    class Gone:
+        def map(self, fn, tasks, pure=False):
+            return list(tasks)
+
+        def gather(self, futures):
+            raise FutureCancelledError("k", "scheduler-connection-lost")
+
+    ev = object.__new__(DaskEvaluator)
+    ev.client, ev._owned = Gone(), False
+    with pytest.raises(PushRecoveryError, match="lost the dask scheduler .* run the same command again to resume"):
+        ev.map(abs, [1, 2])
+
+
 def test_validate_subject_filter(tmp_path):
     if not (DATA / "trials.csv").is_file():
         pytest.skip(f"the push-trial data ({DATA}) is absent: set PUSHRECOVERY_DATA to its folder")

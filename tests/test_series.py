@@ -150,7 +150,7 @@ def test_calibrate_holdout_puts_the_series_trial_into_the_cost(tmp_path):
     assert rc == 0, err
     meta = json.loads((out / "calibration.json").read_text())
     assert meta["validation_subjects"] == ["CHA0296A", "DEL0696A"]
-    assert meta["trials"] == meta["series_trials"] == ["BAB0597A/PH90_2"]
+    assert meta["trials"] == meta["series_trials"] == ["BAB0597A/PH90_2/SC0"]  # the name alone is two trials
     assert "velocity-trajectory and step-onset terms on" in (out / "params.toml").read_text()
     for bad, msg in (("NOPE", "unknown subject"), (",", "name at least one subject")):
         bad_argv = ["calibrate", "--trials", root, "--names", "a_VEL", "--holdout", bad, "--out", tmp_path / "x"]

@@ -657,7 +657,7 @@ def _cmd_calibrate(args) -> int:
         f"calibration subjects: {', '.join(sorted({t.subject for t in cal}))}\n"
         f"held-out subjects: {', '.join(sorted({t.subject for t in val}))}"
     )
-    with_series = [f"{t.subject}/{t.push_name}" for t in chosen if t.series is not None]
+    with_series = [_trial_label(t) for t in chosen if t.series is not None]
     if with_series:
         header += f"\nvelocity-trajectory and step-onset terms on (measured series): {', '.join(with_series)}"
     with staged_output(out, keep_folder=True) as tmp:  # the checkpoint stays in out either way
@@ -669,6 +669,12 @@ def _cmd_calibrate(args) -> int:
             + f"; wrote {out}/"
         )
     return 0
+
+
+def _trial_label(t) -> str:
+    """SUBJECT/PUSHNAME/SC<i>: a subject repeats a push name in its two conditions
+    (``SCIndex``), so the name alone can name two trials."""
+    return f"{t.subject}/{t.push_name}/SC{t.sc_index}"
 
 
 def _write_calibration(out, args, result, header, names, bounds, weights, chosen, cal, val) -> None:
@@ -690,9 +696,9 @@ def _write_calibration(out, args, result, header, names, bounds, weights, chosen
                 "history": list(result.history),
                 "seed": args.seed,
                 "weights": {k: float(v) for k, v in vars(weights).items()},
-                "trials": [f"{t.subject}/{t.push_name}" for t in chosen],
+                "trials": [_trial_label(t) for t in chosen],
                 # their measured series inform the velocity-trajectory and step-onset terms
-                "series_trials": [f"{t.subject}/{t.push_name}" for t in chosen if t.series is not None],
+                "series_trials": [_trial_label(t) for t in chosen if t.series is not None],
                 "calibration_subjects": sorted({t.subject for t in cal}),
                 "validation_subjects": sorted({t.subject for t in val}),
             },

@@ -325,6 +325,14 @@ class LocalEvaluator:
         return f"LocalEvaluator(workers={self.workers})"
 
 
+def _lost_scheduler(exc: BaseException) -> str:
+    text = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    return (
+        f"lost the dask scheduler or its workers ({text[:200]}); a calibration keeps its last checkpoint: "
+        "run the same command again to resume"
+    )
+
+
 class DaskEvaluator:
     """Runs simulation tasks on a ``dask.distributed`` cluster.
 
@@ -362,7 +370,14 @@ class DaskEvaluator:
         if not tasks:
             return []
         futures = self.client.map(fn, tasks, pure=False)
-        return self.client.gather(futures)
+        try:
+            return self.client.gather(futures)
+        except (OSError, TimeoutError) as exc:
+            raise PushRecoveryError(_lost_scheduler(exc)) from None
+        except Exception as exc:  # distributed's own: a cancelled future, a closed comm
+            if type(exc).__module__.startswith("distributed"):
+                raise PushRecoveryError(_lost_scheduler(exc)) from None
+            raise
 
     def close(self) -> None:
         if self._owned:

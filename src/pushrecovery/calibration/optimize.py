@@ -70,7 +70,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pushrecovery.calibration.cost import CostWeights, LocalEvaluator, particle_costs, vector_params
+from pushrecovery.calibration.cost import CostWeights, JointStageWeights, LocalEvaluator, particle_costs, vector_params
 from pushrecovery.data.trials import Trial
 from pushrecovery.errors import PushRecoveryError, check_instance, short_repr
 from pushrecovery.params import BOUNDS, ModelParams, bounds_of, default_params
@@ -291,7 +291,8 @@ def calibrate(
     sim = sim if sim is not None else SimConfig()
     evaluator = evaluator or LocalEvaluator(1)
     check_instance("calibrate's base_params", base_params, ModelParams)
-    check_instance("calibrate's weights", weights, CostWeights)
+    if not isinstance(weights, JointStageWeights):  # the joint stage's, or the model stage's
+        check_instance("calibrate's weights", weights, CostWeights, "or JointStageWeights for the joint stage")
     check_instance("calibrate's sim", sim, SimConfig)
     if not callable(getattr(evaluator, "map", None)):
         raise PushRecoveryError(
