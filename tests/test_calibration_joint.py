@@ -21,6 +21,10 @@ def test_thresholds_and_weights():
     assert joint_stage_error(bad, w) == pytest.approx(100.0 * 0.06 + 2.0 * 0.3)
     fell = {"outcome": "fell", "angle_error": 0.0, "effort": 0.0}
     assert joint_stage_error(fell, w) == pytest.approx(10.0)
+    # a diverged run's integrals may be NaN: it costs the fall penalty, no NaN
+    diverged = {"outcome": "diverged", "angle_error": float("nan"), "effort": 0.3}
+    assert joint_stage_error(diverged, w) == pytest.approx(2.0 * 0.3 + 10.0)
+    assert joint_stage_error({"outcome": "stood", "angle_error": 0.0, "effort": float("inf")}, w) == 10.0
     with pytest.raises(PushRecoveryError):
         JointStageWeights(w_angle=-1.0)
 

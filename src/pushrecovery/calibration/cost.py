@@ -145,14 +145,18 @@ class JointStageWeights:
 
 
 def joint_stage_error(outcome: dict, weights: JointStageWeights) -> float:
-    """C_joint of one simulation (eq. 13) from its integrated E_angle and E_effort."""
+    """C_joint of one simulation (eq. 13) from its integrated E_angle and E_effort. An
+    integral that is not finite (a run that diverged) is not summed: the run costs the
+    fall penalty w_fall instead, so that no NaN reaches the optimizer."""
 
     def thresholded(x: float, h: float) -> float:
         return 0.0 if x < h else x
 
-    cost = weights.w_angle * thresholded(outcome["angle_error"], weights.h_angle)
-    cost += weights.w_effort * thresholded(outcome["effort"], weights.h_effort)
-    if outcome["outcome"] in FAILED_OUTCOMES:
+    angle, effort = float(outcome["angle_error"]), float(outcome["effort"])
+    failed = outcome["outcome"] in FAILED_OUTCOMES or not (math.isfinite(angle) and math.isfinite(effort))
+    cost = weights.w_angle * thresholded(angle, weights.h_angle) if math.isfinite(angle) else 0.0
+    cost += weights.w_effort * thresholded(effort, weights.h_effort) if math.isfinite(effort) else 0.0
+    if failed:
         cost += weights.w_fall
     return float(cost)
 
