@@ -225,6 +225,22 @@ def test_cma_one_iteration(trials, tmp_path):
     assert np.array(state["asked"]).shape == (1, 4, len(NAMES)) and min(state["costs"][0]) == r.cost
 
 
+def _each_refused(ckpt, good: str, cases: dict, resume) -> None:
+    """For each case (bytes to write, or a change to the parsed checkpoint ``good``, and
+    the message it must give), write the checkpoint and check that ``resume()`` refuses it
+    with that one-line error."""
+    for name, (change, message) in cases.items():
+        if isinstance(change, bytes):
+            ckpt.write_bytes(change)
+        else:
+            doc = json.loads(good)
+            change(doc)
+            ckpt.write_text(json.dumps(doc))
+        with pytest.raises(PushRecoveryError, match=message) as err:
+            resume()
+        assert "\n" not in str(err.value), name
+
+
 def test_a_cma_checkpoint_is_replayed_not_unpickled(trials, tmp_path, monkeypatch):
     """The CMA-ES checkpoint is JSON replayed through ask/tell: a pickle (the earlier
     format) is refused unread, and a stored generation that the strategy does not ask
@@ -252,16 +268,9 @@ def test_a_cma_checkpoint_is_replayed_not_unpickled(trials, tmp_path, monkeypatc
             "list": (b"[]", "is not a cma calibration checkpoint"),
             "huge": (b" " * (limit + 1), f"is {limit + 1} bytes, more than a checkpoint's {limit}"),
         }
-        for name, (change, message) in cases.items():
-            if isinstance(change, bytes):
-                ckpt.write_bytes(change)
-            else:
-                doc = json.loads(good)
-                change(doc)
-                ckpt.write_text(json.dumps(doc))
-            with pytest.raises(PushRecoveryError, match=message) as err:
-                calibrate(trials[1:], NAMES, BASE, iters=2, evaluator=ev, checkpoint=ckpt, **kw)
-            assert "\n" not in str(err.value), name
+        _each_refused(
+            ckpt, good, cases, lambda: calibrate(trials[1:], NAMES, BASE, iters=2, evaluator=ev, checkpoint=ckpt, **kw)
+        )
 
 
 def test_a_malformed_pso_checkpoint_is_a_one_line_error(trials, tmp_path):
@@ -282,13 +291,9 @@ def test_a_malformed_pso_checkpoint_is_a_one_line_error(trials, tmp_path):
             "rng name": (lambda d: d["rng"].update(name="PCG64"), "rng do not fit"),
             "iteration": (lambda d: d.update(iteration=1.5), "iteration count 1.5 is not an integer"),
         }
-        for name, (change, message) in cases.items():
-            doc = json.loads(good)
-            change(doc)
-            ckpt.write_text(json.dumps(doc))
-            with pytest.raises(PushRecoveryError, match=message) as err:
-                calibrate(trials[1:], NAMES, BASE, iters=2, evaluator=ev, checkpoint=ckpt, **kw)
-            assert "\n" not in str(err.value), name
+        _each_refused(
+            ckpt, good, cases, lambda: calibrate(trials[1:], NAMES, BASE, iters=2, evaluator=ev, checkpoint=ckpt, **kw)
+        )
 
 
 def test_bad_arguments(trials):

@@ -35,6 +35,15 @@ def check_real(name: str, value: float) -> float:
     return value
 
 
+def check_int(what: str, value, lo: int) -> int:
+    """``value`` as an int if it is an integer >= ``lo`` (a numpy integer too, not a bool);
+    else the one-line error "``what``: must be an integer >= ``lo``" (``what`` names the
+    value, e.g. ``f"seed = {seed!r}"``)."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < lo:
+        raise PushRecoveryError(f"{what}: must be an integer >= {lo}")
+    return int(value)
+
+
 def check_bool(name: str, value: bool) -> bool:
     """Return ``value`` if it is ``True`` or ``False`` (not a string, a number or None)."""
     if not isinstance(value, bool):

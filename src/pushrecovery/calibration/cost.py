@@ -53,7 +53,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import numbers
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -61,7 +60,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pushrecovery.data.trials import Trial, indices_by_body
-from pushrecovery.errors import PushRecoveryError
+from pushrecovery.errors import PushRecoveryError, check_int
 from pushrecovery.params import ModelParams, bounds_of
 from pushrecovery.sim.pool import open_pool, stop_pool
 
@@ -295,9 +294,7 @@ class LocalEvaluator:
     """
 
     def __init__(self, workers: int = 1) -> None:
-        if isinstance(workers, bool) or not isinstance(workers, numbers.Integral) or workers < 1:
-            raise PushRecoveryError(f"workers = {workers!r}: must be an integer >= 1")
-        self.workers = int(workers)
+        self.workers = check_int(f"workers = {workers!r}", workers, 1)
         self._pool: ProcessPoolExecutor | None = None
 
     def map(self, fn: Callable, tasks: Sequence) -> list:

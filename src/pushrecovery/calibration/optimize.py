@@ -60,8 +60,9 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import numbers
 import os
+import reprlib
+import stat
 import tempfile
 from collections.abc import Sequence
 from contextlib import contextmanager
@@ -72,7 +73,7 @@ import numpy as np
 
 from pushrecovery.calibration.cost import CostWeights, JointStageWeights, LocalEvaluator, particle_costs, vector_params
 from pushrecovery.data.trials import Trial
-from pushrecovery.errors import PushRecoveryError, check_instance, short_repr
+from pushrecovery.errors import PushRecoveryError, check_instance, check_int, short_repr
 from pushrecovery.params import BOUNDS, ModelParams, bounds_of, default_params
 
 #: PSO options of the reference implementation (PySwarms GlobalBestPSO).
@@ -166,11 +167,6 @@ def _atomic_write(path: Path, data: bytes) -> None:
     from pushrecovery.io.run_folder import write_file_atomic
 
     write_file_atomic(path, data, "checkpoint")
-
-
-def _as_int(v):
-    """``v`` as an int if it is an integer of any kind (not a bool), else unchanged."""
-    return int(v) if isinstance(v, numbers.Integral) and not isinstance(v, bool) else v
 
 
 def _fingerprint(**parts) -> str:
@@ -273,13 +269,9 @@ def calibrate(
     if optimizer not in OPTIMIZERS:
         raise PushRecoveryError(f"calibrate: optimizer {optimizer!r} is not one of {', '.join(OPTIMIZERS)}")
     min_particles = 2 if optimizer == "cma" else 1
-    n_particles, iters, seed = (_as_int(v) for v in (n_particles, iters, seed))  # numpy integers too
-    if not isinstance(n_particles, int) or n_particles < min_particles:
-        raise PushRecoveryError(f"calibrate: n_particles = {n_particles!r}: must be an integer >= {min_particles}")
-    if not isinstance(iters, int) or iters < 1:
-        raise PushRecoveryError(f"calibrate: iters = {iters!r}: must be an integer >= 1")
-    if not isinstance(seed, int) or seed < 0:
-        raise PushRecoveryError(f"calibrate: seed = {seed!r}: must be an integer >= 0")
+    n_particles = check_int(f"calibrate: n_particles = {n_particles!r}", n_particles, min_particles)
+    iters = check_int(f"calibrate: iters = {iters!r}", iters, 1)
+    seed = check_int(f"calibrate: seed = {seed!r}", seed, 0)
     trials = list(trials)
     if not trials:
         raise PushRecoveryError("calibrate: no trials to calibrate on")
@@ -339,8 +331,6 @@ CHECKPOINT_MAX_BYTES = 100_000_000
 
 
 def _load_checkpoint(path: Path, optimizer: str, fingerprint: str) -> dict:
-    import stat
-
     try:
         fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))  # a FIFO does not block the open
         with os.fdopen(fd, "rb") as fh:
@@ -373,8 +363,6 @@ def _load_checkpoint(path: Path, optimizer: str, fingerprint: str) -> dict:
         )
     n = state.get("iteration")
     if type(n) is not int or n < 1:  # bool is not an iteration count
-        import reprlib
-
         raise PushRecoveryError(
             f"checkpoint {path} is malformed: its iteration count {reprlib.repr(n)} is not an integer >= 1"
         )
@@ -534,15 +522,10 @@ def _run_cma(cost, lo, hi, n_particles, iters, seed, options, base_params, names
     bar = _bar(progress, start, iters, "calibrate (cma)")
     try:
         for i in range(start, iters):
-            with rng:
-                Z = np.clip(np.array(es.ask(), float), 0.0, 1.0)
+            Z = _ask(es, rng)
             X = lo + Z[:, : len(names)] * span
             c = np.asarray(cost(X), float)
-            with rng:
-                es.tell(list(Z), c.tolist())
-            k = int(np.argmin(c))
-            if c[k] < best:
-                best, best_x = float(c[k]), X[k].copy()
+            best, best_x = _tell(es, rng, Z, X, c, best, best_x)
             history.append(best)
             asked.append(Z.tolist())
             costs.append(c.tolist())
@@ -566,6 +549,23 @@ def _run_cma(cost, lo, hi, n_particles, iters, seed, options, base_params, names
         if bar is not None:
             bar.close()
     return best_x, best, history
+
+
+def _ask(es, rng: _GlobalRNG) -> np.ndarray:
+    """The strategy's next generation, clipped to its [0, 1] bounds, drawn with the
+    calibration's own RNG state in numpy's global RNG."""
+    with rng:
+        return np.clip(np.array(es.ask(), float), 0.0, 1.0)
+
+
+def _tell(es, rng: _GlobalRNG, Z: np.ndarray, X: np.ndarray, c: np.ndarray, best: float, best_x):
+    """Tell the strategy the costs ``c`` of generation ``Z`` (parameter values ``X``);
+    return the best cost and point so far. A run and a checkpoint's replay both go through
+    here, so that the replay derives the same best as the run did."""
+    with rng:
+        es.tell(list(Z), c.tolist())
+    k = int(np.argmin(c))
+    return (float(c[k]), X[k].copy()) if c[k] < best else (best, best_x)
 
 
 def _numbers(v, shape: tuple[int, ...]) -> np.ndarray | None:
@@ -605,18 +605,13 @@ def _replay_cma(es, rng, state: dict, n_particles: int, dim: int, lo, span, n_na
         raise PushRecoveryError(f"checkpoint {path} is malformed: its generations and costs do not fit the calibration")
     best_x, best, history = None, math.inf, []
     for i, (z_old, c) in enumerate(zip(A, C, strict=True)):
-        with rng:
-            Z = np.clip(np.array(es.ask(), float), 0.0, 1.0)
+        Z = _ask(es, rng)
         if not np.array_equal(Z, z_old):
             raise PushRecoveryError(
                 f"checkpoint {path} does not replay: generation {i + 1} asked again differs from the stored one "
                 "(another version of cma or numpy?): start afresh (--no-resume; resume=False in Python)"
             )
-        with rng:
-            es.tell(list(Z), c.tolist())
-        k = int(np.argmin(c))  # as in _run_cma
-        if c[k] < best:
-            best, best_x = float(c[k]), (lo + Z[:, :n_names] * span)[k].copy()
+        best, best_x = _tell(es, rng, Z, lo + Z[:, :n_names] * span, c, best, best_x)
         history.append(best)
     stored = (state.get("best_x"), state.get("best_cost"), state.get("history"))
     if best_x is None or json.dumps(stored) != json.dumps((best_x.tolist(), best, history)):

@@ -39,7 +39,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from pushrecovery.body import anthropometry as A
-from pushrecovery.errors import PushRecoveryError
+from pushrecovery.errors import PushRecoveryError, check_int
 
 if TYPE_CHECKING:
     from pushrecovery.data.series import SeriesTarget
@@ -404,13 +404,6 @@ def indices_by_body(trials: list[Trial]) -> list[list[int]]:
     return list(groups.values())
 
 
-def _seed_argument(seed) -> int:
-    """A seed: an integer >= 0 (numpy's too), as an int."""
-    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or seed < 0:
-        raise PushRecoveryError(f"seed = {seed!r}: must be an integer >= 0")
-    return int(seed)
-
-
 def _trial_list(trials) -> list[Trial]:
     """``trials`` as a list, each a :class:`Trial` (else a one-line error)."""
     trials = list(trials)
@@ -430,7 +423,7 @@ def subject_split(trials: list[Trial], fraction: float, seed: int) -> tuple[list
     """
     if isinstance(fraction, bool) or not isinstance(fraction, numbers.Real) or not 0.0 < float(fraction) < 1.0:
         raise PushRecoveryError(f"validation fraction = {fraction!r}: must be a number between 0 and 1 (exclusive)")
-    seed = _seed_argument(seed)
+    seed = check_int(f"seed = {seed!r}", seed, 0)
     trials = _trial_list(trials)
     subjects = sorted({t.subject for t in trials})
     if len(subjects) < 2:
@@ -452,9 +445,8 @@ def stratified_sample(trials: list[Trial], n: int, seed: int) -> list[Trial]:
     of them steppers, where a plain random draw can miss a direction. Deterministic in ``seed``
     and the input.
     """
-    if isinstance(n, bool) or not isinstance(n, numbers.Integral) or n < 1:
-        raise PushRecoveryError(f"sample size {n!r}: must be an integer >= 1")
-    seed = _seed_argument(seed)
+    n = check_int(f"sample size {n!r}", n, 1)
+    seed = check_int(f"seed = {seed!r}", seed, 0)
     trials = _trial_list(trials)
     rng = np.random.default_rng(seed)
     cells: dict[float, dict[str, list[Trial]]] = {}

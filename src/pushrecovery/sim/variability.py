@@ -33,12 +33,11 @@ on any machine; different seeds give the spread of outcomes.
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass
 
 import numpy as np
 
-from pushrecovery.errors import PushRecoveryError, check_range, check_real
+from pushrecovery.errors import PushRecoveryError, check_int, check_range, check_real
 
 
 @dataclass(frozen=True)
@@ -63,9 +62,8 @@ class Variability:
     noise_time: float = 0.1
 
     def __post_init__(self) -> None:
-        if isinstance(self.seed, bool) or not isinstance(self.seed, numbers.Integral) or self.seed < 0:
-            raise PushRecoveryError(f"variability seed = {self.seed!r}: must be an integer >= 0")
-        object.__setattr__(self, "seed", int(self.seed))  # a numpy integer is stored as an int
+        # a numpy integer is stored as an int
+        object.__setattr__(self, "seed", check_int(f"variability seed = {self.seed!r}", self.seed, 0))
         for name in ("velocity_noise", "position_noise", "torque_noise", "noise_time"):
             check_real(f"variability {name}", getattr(self, name))
         check_range("velocity noise", self.velocity_noise, 0.0, 1.0, unit="m/s")
