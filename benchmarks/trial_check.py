@@ -1,6 +1,7 @@
 """What does a parameter change do to the trial metrics? A quick, fixed check.
 
     python benchmarks/trial_check.py [--n 120] [--angle 90] [--held-out] [--params FILE]
+                                     [--dither K [--dither-noise 0.001]]
                                      [--trials PATH] [--workers 2] [NAME=VALUE ...]
 
 Simulates a stratified sample (``pushrecovery.data.stratified_sample``, seed 5) of the
@@ -13,7 +14,10 @@ trial cost; where both stepped, the displacements (people's fitted on the simula
 the slope), how long each keeps its speed (displacement / whole-trial peak speed) and,
 per direction, the mean final displacement's x (right) and y (forward) components; and per
 direction the accuracy, the step rates and the peak CoM speed of the trials where both
-stood, by intensity. The sample alternates people who stepped and did not, so its accuracy is not
+stood, by intensity. With ``--dither K`` it first runs the sample K more times with a
+perceived-velocity noise of 1 mm/s (seeds 0..K-1) and prints the mean and spread of the
+headline figures: the closed loop is chaotic near a step decision, and a difference
+between two parameter sets smaller than that spread is not a difference. The sample alternates people who stepped and did not, so its accuracy is not
 the accuracy over all trials. Use it on calibration subjects to compare controller
 changes, and keep the held-out subjects for the final check.
 """
@@ -32,6 +36,7 @@ from pushrecovery.analysis.validate import row_outcome, run_validation, summariz
 from pushrecovery.calibration.cost import trial_error
 from pushrecovery.data.trials import default_data_dir, load_trials, stratified_sample, subject_split
 from pushrecovery.params import default_params, load_params
+from pushrecovery.sim.variability import Variability
 
 
 def add_set_arguments(ap: argparse.ArgumentParser) -> None:
@@ -60,17 +65,70 @@ def params_and_trials(a: argparse.Namespace):
     return params, load_trials(Path(a.trials) if a.trials else default_data_dir())
 
 
+def headline(sample, res, params) -> dict[str, float]:
+    """The figures a controller change is judged by, of one run of ``sample``."""
+    s = summarize(res, params)
+    outcomes = [row_outcome(r["row"]) for r in res]
+    st, fd = s["step_trigger"], s["final_displacement"]
+    return {
+        "acc": st["accuracy"],
+        "sens": st["sensitivity"],
+        "prec": st["precision"],
+        "MAE": fd["mae_m"],
+        "r": fd["corr"],
+        "cost": float(np.mean([trial_error(t, o) for t, o in zip(sample, outcomes, strict=True)])),
+        "falls": s["falls"],
+        "not at rest": s["not_at_rest"],
+    }
+
+
+def dither(sample, params, a) -> None:
+    """Print the headline figures of ``a.dither`` runs with a tiny perceived-velocity noise.
+
+    The closed loop is chaotic near a step decision: a change of a parameter by 0.1 % moves
+    the mean trial cost of the 582 calibration-subject trials by up to 0.04 (BENCHMARKS.md,
+    session 17). A noise far below what people sense (1 mm/s against their 0.02 m/s,
+    session 6) gives runs that differ only by that chaos; their spread is the size a
+    difference between two parameter sets must exceed to mean anything.
+    """
+    rows = []
+    for k in range(a.dither):
+        v = Variability(seed=k, velocity_noise=a.dither_noise)
+        rows.append(headline(sample, run_validation(sample, params, workers=a.workers, variability=v), params))
+        print(
+            f"  dither seed {k}: "
+            + " ".join(f"{n} {x:.3f}" if isinstance(x, float) else f"{n} {x}" for n, x in rows[-1].items())
+        )
+    parts = []
+    for n in rows[0]:
+        x = np.array([r[n] for r in rows], float)
+        parts.append(f"{n} {x.mean():.3f} ± {x.std(ddof=1) if len(x) > 1 else 0.0:.3f}")
+    print(f"  dither mean ± s.d. over {a.dither} runs ({a.dither_noise:g} m/s): " + " | ".join(parts))
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=120, help="trials in the sample")
     ap.add_argument("--angle", type=float, default=None, help="only this push direction [deg]")
     ap.add_argument("--held-out", action="store_true", help="sample the held-out subjects instead")
+    ap.add_argument(
+        "--dither",
+        type=int,
+        default=0,
+        help="K > 0: also run the sample K more times with a tiny sensory noise (seeds 0..K-1) and print"
+        " the spread of the headline figures",
+    )
+    ap.add_argument(
+        "--dither-noise", type=float, default=0.001, help="its perceived CoM velocity noise [m/s] (default 0.001)"
+    )
     add_set_arguments(ap)
     a = ap.parse_args(argv)
     params, trials = params_and_trials(a)
     held = {t.subject for t in subject_split(trials, 0.3, 0)[1]}  # the calibrate CLI's default split
     pool = [t for t in trials if (t.subject in held) == a.held_out and (a.angle is None or t.angle == a.angle)]
     sample = stratified_sample(pool, a.n, 5) if a.n < len(pool) else pool
+    if a.dither > 0:
+        dither(sample, params, a)
     t0 = time.perf_counter()
     res = run_validation(sample, params, workers=a.workers)
     wall = time.perf_counter() - t0

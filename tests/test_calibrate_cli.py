@@ -114,6 +114,15 @@ def test_the_joint_stage_runs_end_to_end(tmp_path):
     doc = json.loads((out / "calibration.json").read_text())
     p = load_params(out / "params.toml")
     assert doc["stage"] == "joint" and [p.kp_hip, p.kd_hip] == doc["values"]
+    from pushrecovery.calibration.cost import JointStageWeights, combine, simulate_task
+    from pushrecovery.data.scenario import trial_sim_config
+    from pushrecovery.data.trials import load_trials
+
+    assert set(doc["weights"]) == set(vars(JointStageWeights()))
+    chosen = [t for t in load_trials(DATA) if f"{t.subject}/{t.push_name}/SC{t.sc_index}" in doc["trials"]]
+    assert len(chosen) == 2
+    outcomes = [simulate_task((t, p, trial_sim_config(2.0))) for t in chosen]
+    assert doc["cost"] == pytest.approx(combine(chosen, outcomes, JointStageWeights()), rel=1e-6)
 
 
 def test_a_lost_dask_scheduler_is_a_one_line_error():

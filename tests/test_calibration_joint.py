@@ -29,11 +29,14 @@ def test_thresholds_and_weights():
         JointStageWeights(w_angle=-1.0)
 
 
-def test_stiffer_ankles_track_better_and_cost_effort():
+def test_stiffer_ankles_track_better_and_both_cost_effort():
     sim = SimConfig(duration=2.5)
     soft = simulate_task((TRIAL, ModelParams(kp_ankle=300.0), sim))
     stiff = simulate_task((TRIAL, ModelParams(kp_ankle=1500.0), sim))
     assert stiff["angle_error"] < soft["angle_error"]
-    assert soft["angle_error"] > 0 and soft["effort"] > 0
+    assert soft["angle_error"] > 0 and soft["effort"] > 0 and stiff["effort"] > 0
+    # the stiffer ankle does not cost more effort here (1.96e-3 vs 2.25e-3 s): no trade-off
+    # to claim; the effort term is the integral of (tau / m g H)^2
+    assert stiff["effort"] == pytest.approx(1.96e-3, rel=0.05) and soft["effort"] == pytest.approx(2.25e-3, rel=0.05)
     w = JointStageWeights()
     assert combine([TRIAL], [soft], w) == pytest.approx(joint_stage_error(soft, w))

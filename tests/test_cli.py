@@ -482,6 +482,19 @@ def test_trajectory_csv(full_run):
     np.testing.assert_allclose(t, np.arange(n_rows) * CONTROL_PERIOD, atol=1e-9)
     f = data[:, header.index("push_force_y_N")]
     assert f.max() > 0 and np.all(f[(t < 1.0 - CONTROL_PERIOD) | (t > 1.3 + 1e-9)] == 0)
+    # the columns hold what their names say
+    from pushrecovery.body.character import make_character
+    from pushrecovery.body.joints import DOF_NAMES
+    from pushrecovery.body.model import BodyConfig
+
+    col = {h: data[:, i] for i, h in enumerate(header)}
+    qadr = make_character(BodyConfig(1.70, 70.0)).qadr
+    for j, name in enumerate(DOF_NAMES):
+        np.testing.assert_array_equal(col[f"q_{name}_rad"], col[f"qpos_{qadr[j]}"])
+    assert 0.55 * 1.70 < col["com_z_m"][0] < 0.57 * 1.70
+    np.testing.assert_allclose(np.gradient(col["com_y_m"], t), col["com_vel_y_m_s"], atol=0.01)
+    s = json.loads((target / "summary.json").read_text())
+    assert f.sum() * CONTROL_PERIOD == pytest.approx(s["push_impulse_applied_Ns"], rel=1e-6)
 
 
 def test_model_xml_loads(full_run):

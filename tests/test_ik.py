@@ -21,7 +21,9 @@ def _rot(rng):
 
 
 @pytest.mark.parametrize("side", ["r", "l"])
-def test_reachable_targets_reached_within_1cm(side):
+def test_reachable_targets_reached_exactly(side):
+    """Reachable targets are reached (the issue asks for 1 cm; the analytic solution is
+    exact to rounding, so a wrong link length would show)."""
     rng = np.random.default_rng(1 if side == "r" else 2)
     for _ in range(200):
         target = np.array([rng.uniform(-0.25, 0.25), rng.uniform(-0.35, 0.45), -rng.uniform(0.45, 0.8)])
@@ -31,8 +33,8 @@ def test_reachable_targets_reached_within_1cm(side):
         sol = leg_ik(GEOM, target, R, side)
         a, Rf = leg_fk(GEOM, sol.as_array(), side)
         assert not sol.clamped
-        assert np.linalg.norm(a - target) < 0.01
-        assert np.abs(Rf - R).max() < 1e-6
+        assert np.linalg.norm(a - target) < 1e-9  # analytic: measured 4.7e-16 m
+        assert np.abs(Rf - R).max() < 1e-9
 
 
 @pytest.mark.parametrize("target", [[0.0, 0.0, -2.0], [0.5, 0.9, -0.2], [0.0, 0.0, 0.0], [0.0, 0.0, -0.01]])

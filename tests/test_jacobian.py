@@ -8,7 +8,7 @@ import pytest
 
 from pushrecovery.body import names
 from pushrecovery.control.gravity import GravityCompensation
-from pushrecovery.control.jacobian import chain_dofs, point_jacobian, supported_force_torques, transpose_torques
+from pushrecovery.control.jacobian import chain_dofs, point_jacobian, transpose_torques
 
 
 def _random_pose(character, seed):
@@ -92,19 +92,3 @@ def test_gravity_compensation_balances_the_arm_statically(character):
     assert lever > 0.2
     # abduction axis of the right arm is -y: lifting (abducting) needs +torque = weight x lever
     assert tau[m.joint("shoulder_r_abd").dofadr[0]] == pytest.approx(arm_mass * 9.81 * lever, rel=1e-9)
-
-
-def test_supported_force_uses_stance_leg_and_matches_fd(character):
-    m, d = _random_pose(character, 4)
-    foot = m.body("foot_r").id
-    jac_com = np.zeros((3, m.nv))
-    mujoco.mj_jacSubtreeCom(m, d, jac_com, 0)
-    F = np.array([10.0, -20.0, 30.0])
-    tau = supported_force_torques(m, d, foot, jac_com, F)
-    assert np.all(tau[:6] == 0)
-    # relative Jacobian: moving a hinge moves the CoM relative to the stance foot
-    jac_foot = point_jacobian(m, d, foot, d.xipos[foot])
-    np.testing.assert_allclose(tau[6:], ((jac_com - jac_foot)[:, 6:]).T @ F, atol=1e-9)
-    # the left leg's hinges move the CoM but not the right foot: they take part through the CoM only
-    left_hip = m.joint("hip_l_flex").dofadr[0]
-    np.testing.assert_allclose(tau[left_hip], jac_com[:, left_hip] @ F, atol=1e-9)

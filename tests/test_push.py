@@ -120,7 +120,7 @@ def test_impulse_momentum_without_gravity_or_ground(angle):
     M = res.character.mass
     dp = M * (rec.com_vel[-1] - rec.com_vel[0])  # [N·s]
     J = res.push.impulse * res.push.direction
-    assert np.linalg.norm(dp - J) < 0.01 * np.linalg.norm(J)
+    assert np.linalg.norm(dp - J) < 2e-3 * np.linalg.norm(J)  # measured 2.1e-4 (90 deg), 2.8e-4 (30 deg)
 
 
 def test_small_push_from_behind_is_absorbed(character):
@@ -216,6 +216,19 @@ def test_tick_forces_equal_the_interval_means(character, kind):
     t0 = np.arange(300) * 0.005
     expected = [push.mean_force(t, t + 0.005) for t in t0]
     np.testing.assert_allclose(push.mean_forces(t0, 0.005), expected, rtol=1e-12, atol=1e-12)
+    # ... and those means are the integral of force_at (independent quadrature; mean_force
+    # itself calls mean_forces)
+    from scipy.integrate import quad
+
+    def f(t):
+        return float(push.force_at(t)) if push.start <= t <= push.end else 0.0
+
+    def mean(t):
+        kinks = [p for p in (push.start, push.end) if t < p < t + 0.005] or None
+        return quad(f, t, t + 0.005, points=kinks)[0] / 0.005
+
+    tol = 2e-3 if kind == "power-sine" else 1e-7  # the power sine's cumulative is tabulated
+    np.testing.assert_allclose(push.mean_forces(t0, 0.005), [mean(t) for t in t0], rtol=tol, atol=tol)
 
 
 # --------------------------------------------------------------------------- force files

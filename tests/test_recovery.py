@@ -34,7 +34,9 @@ def test_low_pushes_from_behind_are_absorbed_without_a_step(character, force):
     assert r.summary["outcome"] == "stood"
     assert r.summary["n_steps"] == 0
     assert r.summary["time_to_rest_s"] is not None
-    assert np.nanmin(r.recording.extras["ttbos_s"]) > 0.5  # never below the threshold
+    assert np.all(r.recording.state == STANDING)  # no swing was ever started
+    if force == 40.0:  # 58 N dips to 0.981 s < T = 0.988 s for 10 ticks: the micro-step filter holds it
+        assert np.nanmin(r.recording.extras["ttbos_s"]) > default_params().T  # never below the threshold
     assert r.summary["peak_com_speed_before_step_m_s"] == r.summary["peak_com_speed_m_s"]  # no step
 
 
@@ -114,6 +116,14 @@ class _LegContactWatch:
         self.model = model
         self.deepest = 0.0
         self.n_contacts = 0
+        # the legs' overlap measured geometrically, whether or not the solver sees a contact
+        geoms = [
+            [g for g in range(model.ngeom) if model.geom_bodyid[g] in ids and model.geom_contype[g]]
+            for ids in (self.right, self.left)
+        ]
+        self.pairs = [(a, b) for a in geoms[0] for b in geoms[1]]
+        self.min_distance = np.inf  # signed [m]: < 0 is an overlap
+        self._fromto = np.zeros(6)
 
     def reset(self, data):
         self.inner.reset(data)
@@ -129,6 +139,8 @@ class _LegContactWatch:
             if (b1 in self.right and b2 in self.left) or (b1 in self.left and b2 in self.right):
                 self.n_contacts += 1
                 self.deepest = max(self.deepest, -float(c.dist))
+        for a, b in self.pairs:
+            self.min_distance = min(self.min_distance, mujoco.mj_geomDistance(m, d, a, b, 0.05, self._fromto))
         return self.inner.control(d, t)
 
 
@@ -139,6 +151,7 @@ def test_legs_never_interpenetrate_on_side_pushes(angle):
     watch = _LegContactWatch(make_controller(scen, ch), ch.model)
     Simulation(ch, watch, resolve_push(scen.push, ch), scen.sim).run()
     assert watch.deepest < 0.01, f"legs overlapped by {watch.deepest * 1e3:.1f} mm"
+    assert watch.min_distance > -0.01, f"legs overlapped by {-watch.min_distance * 1e3:.1f} mm"
 
 
 @pytest.mark.parametrize("angle", [0.0, 45.0, 135.0, 180.0])
@@ -155,7 +168,9 @@ def test_crossover_steps_recover_the_high_median_push_without_the_legs_overlappi
     kinds = watch.inner.step_kinds
     assert kinds[0] == "crossover"
     assert events.fall_time is None, f"fell at {events.fall_time:.2f} s after steps {kinds}"
+    assert watch.n_contacts > 0  # the crossed legs slide on each other
     assert watch.deepest < 0.01, f"legs overlapped by {watch.deepest * 1e3:.1f} mm"
+    assert watch.min_distance > -0.01, f"legs overlapped by {-watch.min_distance * 1e3:.1f} mm"
 
 
 def test_leg_contact_is_on_by_default():

@@ -86,6 +86,7 @@ def test_repeats_with_noise_give_outcome_probabilities_and_resume_per_seed(tmp_p
     run_sweep(spec, out, workers=2, progress=False)
     rows = _rows(out / "sweep.csv")
     assert sorted(int(r["seed"]) for r in rows) == [10, 11, 12, 13]
+    assert len({r["peak_com_speed_m_s"] for r in rows}) == 4  # each seed a run of its own
     p = outcome_probabilities(read_sweep(out / "sweep.csv"))[(58.0, 0.58)]
     assert p["n"] == 4 and sum(p[o] for o in ("stood", "stepped", "fell", "diverged")) == pytest.approx(1.0)
     lines = (out / "sweep.csv").read_text().splitlines()

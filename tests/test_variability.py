@@ -62,6 +62,13 @@ def test_motor_noise_is_signal_dependent_and_never_on_the_root(character):
         dev.append(float(np.std(r.recording.torque[:n] - base.recording.torque[:n])))
     assert 0.0 < dev[0] < dev[1]
     assert dev[1] / dev[0] == pytest.approx(5.0, rel=0.3)  # the noise scales with its level
+    # signal-dependent: std = torque_noise |tau|, none on a joint without torque
+    from pushrecovery.sim.variability import MotorNoise
+
+    mn = MotorNoise(np.random.default_rng(0), Variability(torque_noise=0.1, noise_time=0.005), 3, 0.005)
+    x = np.array([mn.torques(np.array([0.0, 10.0, -100.0])) for _ in range(20000)])
+    assert np.all(x[:, 0] == 0.0)
+    assert np.std(x[:, 1]) == pytest.approx(1.0, rel=0.05) and np.std(x[:, 2]) == pytest.approx(10.0, rel=0.05)
 
     class Probe:
         def __init__(self, inner):
@@ -93,6 +100,31 @@ def test_sensory_noise_changes_what_the_controller_sees_not_the_physics_before_i
     b = _run(character, Variability(seed=4, velocity_noise=0.05), sim_duration=0.5)
     assert np.array_equal(a.recording.qpos[0], b.recording.qpos[0])
     assert not np.array_equal(a.recording.extras["mos_m"], b.recording.extras["mos_m"])
+
+    class Probe:  # the controller, with perception noise on, never writes the true state
+        def __init__(self, inner):
+            self.inner, self.perceives_com, self.perception = inner, inner.perceives_com, None
+            self.max_change = 0.0
+
+        def reset(self, d):
+            self.inner.reset(d)
+
+        def extras(self):
+            return self.inner.extras()
+
+        def control(self, d, t):
+            self.inner.perception = self.perception
+            before = np.concatenate([d.qpos, d.qvel, d.sensordata])
+            cmd = self.inner.control(d, t)
+            after = np.concatenate([d.qpos, d.qvel, d.sensordata])
+            self.max_change = max(self.max_change, float(np.abs(after - before).max()))
+            return cmd
+
+    v = Variability(seed=4, velocity_noise=0.05, position_noise=0.01)
+    scen = Scenario(push=PUSH, sim=SimConfig(duration=2.0), variability=v)
+    probe = Probe(make_controller(scen, character))
+    Simulation(character, probe, resolve_push(scen.push, character), scen.sim, scen.variability).run()
+    assert probe.perception is not None and probe.max_change == 0.0
 
 
 def test_sensory_noise_needs_a_controller_that_perceives_the_com(character):

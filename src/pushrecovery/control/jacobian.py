@@ -9,7 +9,7 @@ J_k = d p / d theta_k (eq. 8-9). Which joints take part is the choice that makes
 * a force at the whole-body CoM supported by a stance foot is carried by the joints on
   the path foot -> pelvis -> point: tau = (J_p - J_foot)^T F restricted to those hinges
   (MuJoCo's Jacobians are 3 x nv in world axes, and J_p - J_foot is the Jacobian of p
-  seen from the foot).
+  seen from the foot; :class:`pushrecovery.control.wholebody.FootRootedChain`).
 
 Nothing is ever written on the free root's 6 DoFs.
 """
@@ -50,26 +50,4 @@ def transpose_torques(jac: np.ndarray, force: np.ndarray, dofs: np.ndarray, nv: 
     """(nv,) generalized force tau = J^T F on ``dofs`` only, zero elsewhere."""
     tau = np.zeros(nv)
     tau[dofs] = jac[:, dofs].T @ force
-    return tau
-
-
-def supported_force_torques(
-    model: mujoco.MjModel,
-    data: mujoco.MjData,
-    foot_body: int,
-    jac_point: np.ndarray,
-    force: np.ndarray,
-) -> np.ndarray:
-    """(nv,) torques that push with ``force`` [N] at a point, reacting on ``foot_body``.
-
-    ``jac_point`` is the (3, nv) Jacobian of the point. The hinges used are those of the
-    stance leg (foot -> pelvis) and those whose motion moves the point relative to the
-    pelvis (nonzero columns of ``jac_point`` outside the stance leg).
-    """
-    jac_foot = point_jacobian(model, data, foot_body, data.xipos[foot_body])
-    rel = jac_point - jac_foot
-    hinge = np.ones(model.nv, bool)
-    hinge[:6] = False  # free root: never actuated
-    tau = np.zeros(model.nv)
-    tau[hinge] = rel[:, hinge].T @ force
     return tau
