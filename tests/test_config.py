@@ -140,6 +140,13 @@ def test_missing_config_file(tmp_path):
     )
 
 
+def test_missing_parameter_file_is_called_one(tmp_path):
+    par = tmp_path / "nope.toml"
+    assert_user_error(
+        tmp_path, ["simulate", "--params", par, "--out", tmp_path / "out"], "cannot read parameter file", str(par)
+    )
+
+
 def test_bad_value_in_file_names_it(tmp_path):
     cfg = write(tmp_path, FAST_TOML.replace("height = 1.70", "height = 2.5"))
     assert_user_error(tmp_path, ["simulate", "--config", cfg, "--out", tmp_path / "out"], "height", "2.5", "2.1")

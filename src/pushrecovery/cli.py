@@ -319,7 +319,9 @@ def build_parser() -> argparse.ArgumentParser:
         f"for the joint stage: {CALIBRATE_NAMES['joint']}, and it takes only kp_*/kd_* gains)",
     )
     c.add_argument("--params", type=_path, help="base parameter set: " + PARAMS_HELP)
-    c.add_argument("--angles", default="0,45,90,135,180", help="push directions to calibrate on [deg]")
+    c.add_argument(
+        "--angles", default="0,45,90,135,180", help="push directions to calibrate on [deg] (default 0,45,90,135,180)"
+    )
     c.add_argument(
         "--bounds",
         help="search ranges within the parameter bounds, e.g. a_PUSH=0.5:2,T=0.3:1.0 "
@@ -337,7 +339,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--holdout",
         help="subjects held out, comma-separated (instead of a seeded draw of --val-fraction of them)",
     )
-    c.add_argument("--seed", type=_seed, default=0, help="seeds the split, the trial draw and the optimizer")
+    c.add_argument(
+        "--seed", type=_seed, default=0, help="seeds the split, the trial draw and the optimizer (default 0)"
+    )
     c.add_argument(
         "--optimizer",
         default="cma",
@@ -345,9 +349,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     c.add_argument("--particles", type=int, default=20, help="swarm size / population (default 20)")
     c.add_argument("--iters", type=int, default=50, help="iterations (default 50)")
-    c.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="local worker processes")
+    c.add_argument(
+        "--workers", type=int, default=os.cpu_count() or 1, help="local worker processes (default: all cores)"
+    )
     c.add_argument("--scheduler", help="dask.distributed scheduler address (instead of local workers)")
-    c.add_argument("--sim-duration", dest="sim_duration", type=_number, default=5.0, help="simulated time [s]")
+    c.add_argument(
+        "--sim-duration", dest="sim_duration", type=_number, default=5.0, help="simulated time [s] (default 5)"
+    )
     c.add_argument("--no-resume", dest="resume", action="store_false", help="ignore an existing checkpoint")
     c.add_argument(
         "--out", required=True, type=_path, help="output folder (params.toml, calibration.json, history.png)"

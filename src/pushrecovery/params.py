@@ -252,7 +252,7 @@ def load_params(path, base: ModelParams | None = None) -> ModelParams:
         raise PushRecoveryError(f"load_params needs a file path, got {path!r}")
     if base is not None:
         check_instance("load_params' base", base, ModelParams)
-    data = read_toml(path)
+    data = read_toml(path, "parameter file")
     if isinstance(data.get("params"), dict):
         # a parameter file, or a scenario file whose [params] table is taken
         other = sorted(k for k in data if k != "params" and k not in SCENARIO_TABLES)

@@ -63,7 +63,7 @@ class OutputConfig:
 PATH_KEYS: dict[str, tuple[str, ...]] = {"push": ("file",)}
 
 
-def read_toml(path: str | Path) -> dict[str, Any]:
+def read_toml(path: str | Path, what: str = "config file") -> dict[str, Any]:
     """Parse a TOML file; errors name the file and the problem.
 
     Relative paths under :data:`PATH_KEYS` are resolved against the file's folder (an
@@ -76,11 +76,11 @@ def read_toml(path: str | Path) -> dict[str, Any]:
             raw = raw[3:]
         data = tomllib.loads(raw.decode("utf-8"))
     except OSError as exc:
-        raise PushRecoveryError(f"cannot read config file {str(p)!r}: {exc.strerror or exc}") from None
+        raise PushRecoveryError(f"cannot read {what} {str(p)!r}: {exc.strerror or exc}") from None
     except tomllib.TOMLDecodeError as exc:
         raise PushRecoveryError(f"{p}: not valid TOML: {exc}") from None
     except UnicodeDecodeError:
-        raise PushRecoveryError(f"{p}: is not a text file (cannot decode the config file as UTF-8)") from None
+        raise PushRecoveryError(f"{p}: is not a text file (cannot decode the {what} as UTF-8)") from None
     for table, keys in PATH_KEYS.items():
         section = data.get(table)
         if not isinstance(section, dict):
