@@ -106,6 +106,23 @@ def test_applied_impulse_equals_requested(character, push):
     assert np.linalg.norm(rec.push_force, axis=1).sum() * rec.dt == pytest.approx(want, rel=1e-9)
 
 
+def test_recorded_ground_and_push_impulses_give_the_momentum_change():
+    """With the floor: the horizontal impulses of the push and of the recorded ground
+    reaction forces add up to the body's momentum change, through a side push with three
+    steps and their impacts. The recorded forces are means over each tick's physics steps;
+    the first step's values alone missed a third of the floor's impulse (25.7 of 38.7 N s)."""
+    r = simulate(Scenario(push=PushConfig(force=100.0, duration=0.75, angle=0.0), sim=SimConfig(duration=5.0)))
+    rec = r.recording
+    assert r.summary["n_steps"] >= 2
+    mass = float(r.character.model.body_mass.sum())
+    dp = mass * (rec.com_vel[-1, :2] - rec.com_vel[0, :2])
+    j_floor = rec.grf.sum(axis=1)[:, :2].sum(axis=0) * rec.dt
+    j_push = rec.push_force[:, :2].sum(axis=0) * rec.dt
+    assert np.linalg.norm(j_push) > 35.0
+    # measured: 0.02 N s of 38.6 N s
+    np.testing.assert_allclose(j_floor + j_push, dp, atol=0.01 * np.linalg.norm(j_push))
+
+
 @pytest.mark.parametrize("angle", [90.0, 30.0])
 def test_impulse_momentum_without_gravity_or_ground(angle):
     """With gravity and ground off, the push changes the total momentum by its impulse."""

@@ -25,14 +25,16 @@ class Recording:
     xcom: np.ndarray  # (n, 2)
     angle: np.ndarray  # (n, 25) joint angles, DOFS order
     target: np.ndarray  # (n, 25) PD targets
-    torque: np.ndarray  # (n, 25) applied actuator torques (after limits)
+    torque: np.ndarray  # (n, 25) applied actuator torques (after limits), mean over the tick's physics steps
     push_force: np.ndarray  # (n, 3) push force applied over the tick
     foot_pos: np.ndarray  # (n, 2, 3) sole centre of right, left foot
     foot_yaw: np.ndarray  # (n, 2) foot heading about z [rad]
     foot_contact: np.ndarray  # (n, 2) bool: sole touches the floor
-    grf: np.ndarray  # (n, 2, 3) ground reaction force on each foot, world axes [N]
+    grf: np.ndarray  # (n, 2, 3) ground reaction force on each foot, world axes [N], mean over the tick
     state: np.ndarray  # (n,) int locomotion state
-    sensordata: np.ndarray  # (n, nsensordata) raw MuJoCo sensor values
+    sensordata: (
+        np.ndarray
+    )  # (n, nsensordata) raw MuJoCo sensor values at the tick's first physics step (the feet's forces: tick means)
     extras: dict[str, np.ndarray] = field(default_factory=dict)
     n: int = 0
 

@@ -192,6 +192,8 @@ class Simulation:
         i_vel = sensors.com_vel.start
         if ground:
             i_all, i_right, i_left = (sensors.floor_contacts.start, sensors.grf[0].start, sensors.grf[1].start)
+            # each foot's force (fx, fy, fz) after its contact flag
+            g_r, g_l = slice(i_right + 1, i_right + 4), slice(i_left + 1, i_left + 4)
         done = False
         k = run.k
         # Hot loop: copies into preallocated arrays and the controller's own work only;
@@ -271,7 +273,25 @@ class Simulation:
             elif rest_needed is not None:
                 rest_since = None
             if k < n_ticks and n_sub > 1:
-                mujoco.mj_step(m, d, nstep=n_sub - 1)
+                # the rest of the tick's physics steps, with the torques and the ground
+                # reaction forces recorded as their means over all of them: the position
+                # actuators' torque changes from step to step and a foot's impact lasts a
+                # few steps, so the first step's values alone are not what was applied
+                # (the fall and rest checks above have read the first step's)
+                tq = rec.torque[k - 1]
+                sd_k = rec.sensordata[k - 1]
+                sd_now = d.sensordata
+                af = d.actuator_force
+                for _ in range(n_sub - 1):
+                    mujoco.mj_step(m, d)
+                    tq += af
+                    if ground:
+                        sd_k[g_r] += sd_now[g_r]
+                        sd_k[g_l] += sd_now[g_l]
+                tq *= 1.0 / n_sub
+                if ground:
+                    sd_k[g_r] *= 1.0 / n_sub
+                    sd_k[g_l] *= 1.0 / n_sub
         run.k, run.done = k, done or k >= n_ticks
         run.pd, run.stop_at, run.impulse = pd, stop_at, impulse
         run.rest_since, run.rest_at = rest_since, rest_at
