@@ -156,8 +156,9 @@ class RecoveryController(Controller):
         self.pelvis = m.body(names.ROOT_BODY).id
         self.omega0 = omega0(character.leg_length)
         self.pelvis_z0 = float(character.qpos_stand[2])
-        # stance legs: straight on the knee stop in double support (as in quiet standing),
-        # slightly bent (about 5 deg) in single support
+        # stance legs: straight in double support (targets at full reach; in quiet standing
+        # the knees settle 2 deg off their stops, held by their PD, the stops carrying
+        # nothing), slightly bent (about 7 deg) in single support
         self.reach_double = self.geom.reach
         self.reach_single = 0.998 * self.geom.reach
         self.k_pelvis = 0.5  # fraction of the CoM error the stance IK moves the pelvis by
@@ -526,8 +527,8 @@ class RecoveryController(Controller):
             hold = self._double_stance(d, target, com, vel)
             wsum = fz["r"] + fz["l"]
             w = {s: (fz[s] / wsum if wsum > 1e-6 else 0.5) for s in SIDES}
-            # double support: the straight legs carry the weight on their knee stops, as
-            # in quiet standing; velocity compensation acts through both chains, and after
+            # double support: the straight legs carry the weight, as in quiet standing
+            # (their knees held by the PD just off the stops); velocity compensation acts through both chains, and after
             # a step CoM driving toward the hold point too (going beyond the paper, whose
             # eq. 12 acts only while stepping: with the PD targets alone, a body in a wide
             # or staggered stance crept off its hold point at 2-6 cm/s for seconds, the
