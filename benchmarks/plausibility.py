@@ -9,9 +9,8 @@ FILE``) overridden by ``NAME=VALUE`` pairs, and prints, over the runs that stepp
 those that did not (falls left out), from the push onset on:
 
 - the peak vertical ground reaction force of both feet together, in body weights, as
-  sampled at each control tick (5 ms; the instantaneous contact force of that tick's last
-  1 ms physics step) and as a 25 ms moving mean (5 ticks, about what a force plate
-  filtered at 20-40 Hz reports);
+  recorded at each control tick (the mean over its five 1 ms physics steps) and as a
+  25 ms moving mean (5 ticks, about what a force plate filtered at 20-40 Hz reports);
 - the peak angular speed [rad/s] of the knee, hip and ankle flexion joints (finite
   differences of the recorded angles).
 
