@@ -123,6 +123,10 @@ def main(argv: list[str] | None = None) -> int:
     )
     add_set_arguments(ap)
     a = ap.parse_args(argv)
+    if a.dither < 0 or a.dither == 1:
+        ap.error(f"--dither {a.dither}: must be 0 (off) or at least 2 (a spread needs two runs)")
+    if a.dither and not 0.0 < a.dither_noise <= 1.0:
+        ap.error(f"--dither-noise {a.dither_noise:g}: must be in (0, 1] m/s (0 turns the noise off: K identical runs)")
     params, trials = params_and_trials(a)
     held = {t.subject for t in subject_split(trials, 0.3, 0)[1]}  # the calibrate CLI's default split
     pool = [t for t in trials if (t.subject in held) == a.held_out and (a.angle is None or t.angle == a.angle)]

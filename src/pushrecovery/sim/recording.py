@@ -25,11 +25,13 @@ class Recording:
     xcom: np.ndarray  # (n, 2)
     angle: np.ndarray  # (n, 25) joint angles, DOFS order
     target: np.ndarray  # (n, 25) PD targets
-    torque: np.ndarray  # (n, 25) applied actuator torques (after limits), mean over the tick's physics steps
+    # (n, 25) applied actuator torques (after limits), mean over the tick's physics steps
+    # (the run's last tick, and a tick the run stopped at: its first step's, the rest unsimulated)
+    torque: np.ndarray
     push_force: np.ndarray  # (n, 3) push force applied over the tick
     foot_pos: np.ndarray  # (n, 2, 3) sole centre of right, left foot
     foot_yaw: np.ndarray  # (n, 2) foot heading about z [rad]
-    foot_contact: np.ndarray  # (n, 2) bool: sole touches the floor
+    foot_contact: np.ndarray  # (n, 2) bool: sole touches the floor at the tick's first physics step (grf: tick mean)
     grf: np.ndarray  # (n, 2, 3) ground reaction force on each foot, world axes [N], mean over the tick
     state: np.ndarray  # (n,) int locomotion state
     sensordata: (

@@ -282,16 +282,24 @@ class Simulation:
                 sd_k = rec.sensordata[k - 1]
                 sd_now = d.sensordata
                 af = d.actuator_force
-                for _ in range(n_sub - 1):
+                n_mean = 1
+                for j in range(1, n_sub):
                     mujoco.mj_step(m, d)
+                    if d.time < t_start + t + (j + 0.5) * m.opt.timestep:
+                        # MuJoCo reset the state in this step (seen at the next tick): leave
+                        # its values and the rest out of the tick's means
+                        if j < n_sub - 1:
+                            mujoco.mj_step(m, d, nstep=n_sub - 1 - j)
+                        break
+                    n_mean += 1
                     tq += af
                     if ground:
                         sd_k[g_r] += sd_now[g_r]
                         sd_k[g_l] += sd_now[g_l]
-                tq *= 1.0 / n_sub
+                tq *= 1.0 / n_mean
                 if ground:
-                    sd_k[g_r] *= 1.0 / n_sub
-                    sd_k[g_l] *= 1.0 / n_sub
+                    sd_k[g_r] *= 1.0 / n_mean
+                    sd_k[g_l] *= 1.0 / n_mean
         run.k, run.done = k, done or k >= n_ticks
         run.pd, run.stop_at, run.impulse = pd, stop_at, impulse
         run.rest_since, run.rest_at = rest_since, rest_at
