@@ -65,9 +65,9 @@ def params_and_trials(a: argparse.Namespace):
     return params, load_trials(Path(a.trials) if a.trials else default_data_dir())
 
 
-def headline(sample, res, params) -> dict[str, float]:
-    """The figures a controller change is judged by, of one run of ``sample``."""
-    s = summarize(res, params)
+def headline(sample, res, s: dict) -> dict[str, float]:
+    """The figures a controller change is judged by, of one run ``res`` of ``sample``
+    (``s``: its :func:`summarize`)."""
     outcomes = [row_outcome(r["row"]) for r in res]
     st, fd = s["step_trigger"], s["final_displacement"]
     return {
@@ -94,7 +94,8 @@ def dither(sample, params, a) -> None:
     rows = []
     for k in range(a.dither):
         v = Variability(seed=k, velocity_noise=a.dither_noise)
-        rows.append(headline(sample, run_validation(sample, params, workers=a.workers, variability=v), params))
+        res = run_validation(sample, params, workers=a.workers, variability=v)
+        rows.append(headline(sample, res, summarize(res, params)))
         print(
             f"  dither seed {k}: "
             + " ".join(f"{n} {x:.3f}" if isinstance(x, float) else f"{n} {x}" for n, x in rows[-1].items())
@@ -138,17 +139,15 @@ def main(argv: list[str] | None = None) -> int:
     wall = time.perf_counter() - t0
     s = summarize(res, params)
     rows = [r["row"] for r in res]
-    outcomes = [row_outcome(r) for r in rows]
-    cost = np.mean([trial_error(t, o) for t, o in zip(sample, outcomes, strict=True)])
-    st, fd = s["step_trigger"], s["final_displacement"]
+    h = headline(sample, res, s)
     both = [r for r in rows if r["measured_step"] and r["simulated_step"]]
     who = "held-out subjects " + ",".join(sorted(held)) if a.held_out else "calibration subjects"
     print(f"{set_label(a)}: {len(rows)} trials of the {who}, {wall:.0f} s")
     print(
-        f"  step trigger acc {st['accuracy']:.3f} sens {st['sensitivity']:.3f} prec {st['precision']:.3f}"
-        f" | displacement MAE {fd['mae_m']:.3f} m r {fd['corr']:.3f} | peak speed MAE {s['peak_speed']['mae_m_s']:.3f}"
-        f" m/s | falls {s['falls']} not at rest {s['not_at_rest']}"
-        f" | mean steps {np.mean([r['n_steps'] for r in rows]):.2f} | mean trial cost {cost:.3f}"
+        f"  step trigger acc {h['acc']:.3f} sens {h['sens']:.3f} prec {h['prec']:.3f}"
+        f" | displacement MAE {h['MAE']:.3f} m r {h['r']:.3f} | peak speed MAE {s['peak_speed']['mae_m_s']:.3f}"
+        f" m/s | falls {h['falls']} not at rest {h['not at rest']}"
+        f" | mean steps {np.mean([r['n_steps'] for r in rows]):.2f} | mean trial cost {h['cost']:.3f}"
     )
     if both:
         m = np.array([r["measured_displacement_m"] for r in both])

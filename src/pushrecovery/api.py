@@ -169,7 +169,6 @@ class Result:
     ) -> Path:
         """Write the run folder (see :func:`pushrecovery.io.run_folder.write_run`);
         ``output`` an :class:`OutputConfig` or a mapping of its fields (``{"video": False}``)."""
-        from pushrecovery.io.config_file import dataclass_from_mapping
         from pushrecovery.io.run_folder import write_run
 
         if not str(out).strip():  # Path("") would be the current folder

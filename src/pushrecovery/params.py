@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pushrecovery.errors import PushRecoveryError, check_range, check_real
+from pushrecovery.errors import PushRecoveryError, check_instance, check_range, check_real
 
 
 @dataclass(frozen=True)
@@ -245,7 +245,6 @@ def load_params(path, base: ModelParams | None = None) -> ModelParams:
     unknown key, or a table beside ``[params]`` that is not one of a scenario file's
     (:data:`SCENARIO_TABLES`), is an error naming it and what is allowed.
     """
-    from pushrecovery.errors import check_instance
     from pushrecovery.io.config_file import dataclass_from_mapping, read_toml
 
     if not isinstance(path, str | os.PathLike):
@@ -274,8 +273,6 @@ def write_params(params: ModelParams, path, header: str = "") -> None:
     control characters in it, which TOML comments cannot hold, become spaces). Values are
     written as Python floats (``repr``: exact), numpy scalars included. An unwritable path
     is a one-line error."""
-    from pushrecovery.errors import check_instance
-
     check_instance("write_params' params", params, ModelParams)
     if not isinstance(header, str):
         raise PushRecoveryError(f"write_params' header must be a string, got {header!r}")

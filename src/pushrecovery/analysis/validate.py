@@ -276,6 +276,11 @@ def _kappa(a: list[bool], b: list[bool]) -> float:
     return 0.0 if pe >= 1.0 else (po - pe) / (1.0 - pe)
 
 
+def _type_agreement(rows: list[dict]) -> float:
+    """The fraction of ``rows`` whose simulated first step has the people's type (NaN without rows)."""
+    return float(np.mean([r["measured_step_type"] == r["simulated_step_type"] for r in rows])) if rows else math.nan
+
+
 def row_outcome(row: dict) -> dict:
     """The calibration-cost outcome (:func:`pushrecovery.calibration.cost.simulate_task`'s
     keys) of one ``trials.csv`` row."""
@@ -429,16 +434,12 @@ def summarize(results: list[dict], params: ModelParams) -> dict:
             tot[ex][1] += w
     out["torque_within_limits"] = {ex: (w / n if n else math.nan) for ex, (n, w) in tot.items()}
     both = [r for r in rows if r["measured_step"] and r["simulated_step"]]
-    out["crossover_agreement"] = (
-        float(np.mean([r["measured_step_type"] == r["simulated_step_type"] for r in both])) if both else math.nan
-    )
+    out["crossover_agreement"] = _type_agreement(both)
     out["crossover_agreement_n"] = len(both)
     # the same over the side and oblique pushes (after a push from behind every person
     # side-steps), with Cohen's kappa: 0 where one of the two takes one kind only
     lateral = [r for r in both if float(r["angle_deg"]) != 90.0]
-    out["crossover_agreement_lateral"] = (
-        float(np.mean([r["measured_step_type"] == r["simulated_step_type"] for r in lateral])) if lateral else math.nan
-    )
+    out["crossover_agreement_lateral"] = _type_agreement(lateral)
     out["crossover_agreement_lateral_n"] = len(lateral)
     out["crossover_kappa"] = _kappa(
         [r["measured_step_type"] == "crossover" for r in both], [r["simulated_step_type"] == "crossover" for r in both]

@@ -34,9 +34,8 @@ class Recording:
     foot_contact: np.ndarray  # (n, 2) bool: sole touches the floor at the tick's first physics step (grf: tick mean)
     grf: np.ndarray  # (n, 2, 3) ground reaction force on each foot, world axes [N], mean over the tick
     state: np.ndarray  # (n,) int locomotion state
-    sensordata: (
-        np.ndarray
-    )  # (n, nsensordata) raw MuJoCo sensor values at the tick's first physics step (the feet's forces: tick means)
+    # (n, nsensordata) raw MuJoCo sensor values at the tick's first physics step (the feet's forces: tick means)
+    sensordata: np.ndarray
     extras: dict[str, np.ndarray] = field(default_factory=dict)
     n: int = 0
 
