@@ -303,6 +303,10 @@ def test_bad_arguments(trials):
         calibrate(trials, ("a_PUSH",), iters=1, bounds=((0.0,), (2.0,)))
     with pytest.raises(PushRecoveryError, match="optimizer"):
         calibrate(trials, ("a_PUSH",), iters=1, optimizer="ga")
+    with pytest.raises(PushRecoveryError, match=r"calibrate: the trials must be Trials \(from load_trials\), got 3"):
+        calibrate([trials[0], 3], ("a_PUSH",), iters=1)
+    with pytest.raises(PushRecoveryError, match="calibrate: no trials to calibrate on"):
+        calibrate([], ("a_PUSH",), iters=1)
 
 
 def test_a_checkpoint_that_cannot_be_written_keeps_the_last_one(tmp_path, monkeypatch):

@@ -495,13 +495,14 @@ def test_the_split_and_sample_helpers_name_bad_arguments():
     for args, message in (
         ((trials, "0.3", 0), "validation fraction = '0.3': must be a number between 0 and 1"),
         ((trials, 0.3, -1), "seed = -1: must be an integer >= 0"),
-        (([1, 2], 0.3, 0), "expected Trials"),
+        (([1, 2], 0.3, 0), r"subject_split: the trials must be Trials \(from load_trials\), got 1"),
     ):
         with pytest.raises(PushRecoveryError, match=message):
             subject_split(*args)
     for args, message in (
         ((trials, 2.5, 0), "sample size 2.5: must be an integer >= 1"),
         ((trials, 3, 1.5), "seed = 1.5"),
+        (([trials[0], "S1"], 3, 0), r"stratified_sample: the trials must be Trials \(from load_trials\), got 'S1'"),
     ):
         with pytest.raises(PushRecoveryError, match=message):
             stratified_sample(*args)

@@ -72,7 +72,7 @@ from pathlib import Path
 import numpy as np
 
 from pushrecovery.calibration.cost import CostWeights, JointStageWeights, LocalEvaluator, particle_costs, vector_params
-from pushrecovery.data.trials import Trial
+from pushrecovery.data.trials import Trial, check_trials
 from pushrecovery.errors import PushRecoveryError, check_instance, check_int, short_repr
 from pushrecovery.params import BOUNDS, ModelParams, bounds_of, default_params
 
@@ -272,12 +272,9 @@ def calibrate(
     n_particles = check_int(f"calibrate: n_particles = {n_particles!r}", n_particles, min_particles)
     iters = check_int(f"calibrate: iters = {iters!r}", iters, 1)
     seed = check_int(f"calibrate: seed = {seed!r}", seed, 0)
-    trials = list(trials)
+    trials = check_trials("calibrate", trials)
     if not trials:
         raise PushRecoveryError("calibrate: no trials to calibrate on")
-    bad = next((t for t in trials if not isinstance(t, Trial)), None)
-    if bad is not None:
-        raise PushRecoveryError(f"calibrate: the trials must be Trials (from load_trials), got {short_repr(bad)}")
     base_params = base_params or default_params()
     weights = weights or CostWeights()
     sim = sim if sim is not None else SimConfig()

@@ -39,7 +39,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from pushrecovery.body import anthropometry as A
-from pushrecovery.errors import PushRecoveryError, check_int
+from pushrecovery.errors import PushRecoveryError, check_int, short_repr
 
 if TYPE_CHECKING:
     from pushrecovery.data.series import SeriesTarget
@@ -404,12 +404,13 @@ def indices_by_body(trials: list[Trial]) -> list[list[int]]:
     return list(groups.values())
 
 
-def _trial_list(trials) -> list[Trial]:
-    """``trials`` as a list, each a :class:`Trial` (else a one-line error)."""
+def check_trials(where: str, trials) -> list[Trial]:
+    """``trials`` as a list, each a :class:`Trial`; else a one-line error that names the
+    caller ``where`` and the first value that is not one."""
     trials = list(trials)
     bad = next((t for t in trials if not isinstance(t, Trial)), None)
     if bad is not None:
-        raise PushRecoveryError(f"expected Trials (from load_trials), got {bad!r}")
+        raise PushRecoveryError(f"{where}: the trials must be Trials (from load_trials), got {short_repr(bad)}")
     return trials
 
 
@@ -424,7 +425,7 @@ def subject_split(trials: list[Trial], fraction: float, seed: int) -> tuple[list
     if isinstance(fraction, bool) or not isinstance(fraction, numbers.Real) or not 0.0 < float(fraction) < 1.0:
         raise PushRecoveryError(f"validation fraction = {fraction!r}: must be a number between 0 and 1 (exclusive)")
     seed = check_int(f"seed = {seed!r}", seed, 0)
-    trials = _trial_list(trials)
+    trials = check_trials("subject_split", trials)
     subjects = sorted({t.subject for t in trials})
     if len(subjects) < 2:
         raise PushRecoveryError(f"a subject-wise split needs at least 2 subjects, the trials have {len(subjects)}")
@@ -447,7 +448,7 @@ def stratified_sample(trials: list[Trial], n: int, seed: int) -> list[Trial]:
     """
     n = check_int(f"sample size {n!r}", n, 1)
     seed = check_int(f"seed = {seed!r}", seed, 0)
-    trials = _trial_list(trials)
+    trials = check_trials("stratified_sample", trials)
     rng = np.random.default_rng(seed)
     cells: dict[float, dict[str, list[Trial]]] = {}
     for t in trials:

@@ -9,6 +9,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.patches import Patch  # noqa: E402
 
 
 def _shade_push(ax, push) -> None:
@@ -82,11 +83,13 @@ def plot_run(result, path: Path) -> None:
             kind = st.get("kind", "")
             text = st["foot"][0].upper() + ("" if kind in ("side", "") else f" {kind}")
             ax.text(st["liftoff_s"], 2.8, text, fontsize=7, va="top")
+        handles, _ = ax.get_legend_handles_labels()
         if push is not None:
-            ax.axvspan(push.start, push.start, color="tab:red", alpha=0.08, lw=0, label="push")
+            # the push is shaded below, on every panel: a legend entry of its own here
+            handles.append(Patch(facecolor="tab:red", alpha=0.08, lw=0, label="push"))
         ax.set_ylabel("time to BoS boundary [s]")
         ax.set_ylim(-1.05, 3.05)
-        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.28), ncol=2, fontsize=7, frameon=False)
+        ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.28), ncol=2, fontsize=7, frameon=False)
     axes[-1].set_xlabel("time [s]")
     fall = result.summary.get("fall_time_s")
     for a in axes:
