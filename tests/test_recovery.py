@@ -14,6 +14,7 @@ from pushrecovery.api import make_controller
 from pushrecovery.body.character import make_character
 from pushrecovery.body.names import leg_bodies
 from pushrecovery.control.base import STANDING, STEP_LEFT, STEP_RIGHT
+from pushrecovery.data.scenario import trial_sim_config
 from pushrecovery.params import default_params
 from pushrecovery.push.push import resolve_push
 from pushrecovery.sim.simulation import Simulation
@@ -466,3 +467,24 @@ def test_the_low_level_simulation_takes_a_push_config(character):
     assert sim.push.peak == pytest.approx(resolve_push(cfg, character).peak) == pytest.approx(60.0)
     with pytest.raises(PushRecoveryError, match="push must be a PushConfig, a resolved Push or None, not str"):
         Simulation(character, RecoveryController(character, default_params()), "60 N", SimConfig())
+
+
+def test_a_foot_dragged_before_any_step_does_not_leave_the_body_creeping():
+    """A trial's high side push (CRR1297A PH180_1: 73 N, 0.87 s power sine from 180°,
+    1.70 m / 63.6 kg) lifts the unloaded left foot and drags it 7 cm inward before any
+    step. The body then stands where no step put it: it is held as after a step (hold
+    point, re-step gate). Before, on the PD targets alone, it crept backward at 2-4 cm/s
+    and had not come to rest by the end of the 5 s run (it stepped backward at 4.9 s)."""
+    # the trial's push to the last digit: near a step decision the closed loop is chaotic
+    # (73.1 N and exponent 2.987 step at once, before the foot is dragged)
+    push = PushConfig(
+        force=73.09478480798514, duration=0.87, angle=180.0, profile="power-sine", exponent=2.9870821204044966
+    )
+    r = simulate(Scenario(body=BodyConfig(1.70, 63.6), push=push, sim=trial_sim_config()))
+    rec, s = r.recording, r.summary
+    planned = [st for st in s["steps"] if st["kind"] != "passive"]
+    k = int(np.searchsorted(rec.time, planned[0]["liftoff_s"] if planned else rec.time[-1]))
+    left = rec.foot_pos[:k, 1, :2]
+    assert np.max(np.hypot(*(left - left[0]).T)) > 0.03  # the foot was dragged before any step
+    assert s["time_to_rest_s"] is not None
+    assert s["fall_time_s"] is None

@@ -80,3 +80,18 @@ def test_after_the_first_step_a_step_from_standing_needs_the_xcom_beyond_the_sup
     assert sm.update(0.3, False, False, "r", mos=-0.01).start  # beyond it
     sm.reset()
     assert not sm.stepped
+
+
+def test_a_foot_moved_without_a_step_counts_as_the_first_step():
+    """A foot the push has dragged to a new place (``relocated``) leaves the body as
+    after a step: the re-step gate holds from then on, and a micro-step cancelled after
+    a relocation does not undo it."""
+    sm = LocomotionStateMachine(0.5, restep_mos=0.0)
+    sm.relocated()
+    assert sm.stepped and sm.state == STANDING
+    assert not sm.update(0.3, False, False, "r", mos=0.05).start  # XCoM inside: no step
+    assert sm.update(0.3, False, False, "r", mos=-0.01).start
+    sm.cancel()
+    assert sm.stepped and sm.state == STANDING
+    sm.reset()
+    assert not sm.stepped

@@ -50,7 +50,8 @@ class LocomotionStateMachine:
             as in the paper).
 
     Attributes:
-        stepped: a step has been started since :meth:`reset` (and not cancelled).
+        stepped: a step has been started since :meth:`reset` (and not cancelled), or a
+            foot has moved without one (:meth:`relocated`).
     """
 
     def __init__(self, threshold: float, restep_mos: float = float("inf")):
@@ -116,6 +117,13 @@ class LocomotionStateMachine:
             return Transition(start=True, side=self.swing)
         self.state, self.swing = STANDING, None
         return Transition(stop=True)
+
+    def relocated(self) -> None:
+        """A foot has moved to a new place without a step (dragged by the push): the body
+        stands where no step put it, and is treated as after one from now on (the re-step
+        gate applies). Only while standing; a swing in progress is unchanged."""
+        if self.state == STANDING:
+            self.stepped = True
 
     def cancel(self) -> None:
         """Abandon a step that was filtered out (micro-step): back to standing, and
