@@ -2,6 +2,7 @@
 
     python benchmarks/trial_check.py [--n 120] [--angle 90] [--held-out] [--params FILE]
                                      [--dither K [--dither-noise 0.001]]
+                                     [--rows OUT.csv] [--against BEFORE.csv]
                                      [--trials PATH] [--workers 2] [NAME=VALUE ...]
 
 Simulates a stratified sample (``pushrecovery.data.stratified_sample``, seed 5) of the
@@ -17,14 +18,19 @@ direction the accuracy, the step rates and the peak CoM speed of the trials wher
 stood, by intensity. With ``--dither K`` it first runs the sample K more times with a
 perceived-velocity noise of 1 mm/s (seeds 0..K-1) and prints the mean and spread of the
 headline figures: the closed loop is chaotic near a step decision, and a difference
-between two parameter sets smaller than that spread is not a difference. The sample alternates people who stepped and did not, so its accuracy is not
-the accuracy over all trials. Use it on calibration subjects to compare controller
+between two parameter sets smaller than that spread is not a difference. ``--rows`` writes
+the run's rows (``validate``'s ``trials.csv`` columns); ``--against`` compares the run trial
+by trial with such a file of an earlier run of the same sample: a change that touches a few
+trials is judged on those trials, where the other runs are the same to the last bit and
+the dither's spread over all of them does not apply. The sample alternates people who
+stepped and did not, so its accuracy is not the accuracy over all trials. Use it on calibration subjects to compare controller
 changes, and keep the held-out subjects for the final check.
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
 import dataclasses
 import sys
 import time
@@ -32,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pushrecovery.analysis.validate import row_outcome, run_validation, summarize
+from pushrecovery.analysis.validate import ROW_COLUMNS, row_outcome, run_validation, summarize
 from pushrecovery.calibration.cost import trial_error
 from pushrecovery.data.trials import default_data_dir, load_trials, stratified_sample, subject_split
 from pushrecovery.params import default_params, load_params
@@ -107,6 +113,62 @@ def dither(sample, params, a) -> None:
     print(f"  dither mean ± s.d. over {a.dither} runs ({a.dither_noise:g} m/s): " + " | ".join(parts))
 
 
+#: the columns that say what the simulation did (a row "changed" when one of them did)
+SIMULATED = tuple(c for c in ROW_COLUMNS if c.startswith("simulated_") or c == "n_steps")
+
+
+def _key(row: dict) -> tuple[str, str, str]:
+    return str(row["subject"]), str(row["sc_index"]), str(row["push_name"])
+
+
+def paired(before: list[dict], after: list[dict], label: str) -> None:
+    """Print what changed between two runs of the same sample, trial by trial (rows as
+    ``trials.csv`` writes them: every value a string)."""
+    old = {_key(r): r for r in before}
+    if sorted(old) != sorted(_key(r) for r in after):
+        raise SystemExit(f"--against {label}: its trials are not this sample's (same --n, --angle, --held-out?)")
+    pairs = [(old[_key(r)], r) for r in after]
+    changed = [(b, r) for b, r in pairs if any(b[c] != r[c] for c in SIMULATED)]
+    angles = sorted({float(r["angle_deg"]) for _, r in changed})
+    per = ", ".join(f"{a:g}° {sum(float(r['angle_deg']) == a for _, r in changed)}" for a in angles)
+    print(f"  against {label}: {len(changed)} of {len(pairs)} trials changed" + (f" ({per})" if per else ""))
+    if not changed:
+        return
+
+    def flag(r, col):
+        return r[col] == "1"
+
+    def at_rest(r):
+        return r["simulated_time_to_rest_s"] != "" or r["simulated_outcome"] == "fell"
+
+    won = sum(flag(b, "measured_step") == flag(r, "simulated_step") != flag(b, "simulated_step") for b, r in changed)
+    lost = sum(flag(b, "measured_step") == flag(b, "simulated_step") != flag(r, "simulated_step") for b, r in changed)
+    steppers = [(b, r) for b, r in changed if flag(b, "measured_step")]
+    parts = [
+        f"step trigger: {won} trials now agree with the person, {lost} no longer do",
+        f"not at rest {sum(not at_rest(b) for b, _ in changed)} -> {sum(not at_rest(r) for _, r in changed)}",
+        f"falls {sum(b['simulated_outcome'] == 'fell' for b, _ in changed)}"
+        f" -> {sum(r['simulated_outcome'] == 'fell' for _, r in changed)}",
+    ]
+    if steppers:
+
+        def mae(i):
+            return np.mean(
+                [
+                    abs(float(p[i]["simulated_displacement_m"]) - float(p[i]["measured_displacement_m"]))
+                    for p in steppers
+                ]
+            )
+
+        parts.append(f"displacement MAE of their {len(steppers)} steppers {mae(0):.3f} -> {mae(1):.3f} m")
+    print("    " + "; ".join(parts))
+
+
+def _as_written(row: dict) -> dict:
+    """A row as csv.DictWriter writes and csv.DictReader reads it back."""
+    return {c: "" if row[c] is None else str(row[c]) for c in ROW_COLUMNS}
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=120, help="trials in the sample")
@@ -122,12 +184,29 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--dither-noise", type=float, default=0.001, help="its perceived CoM velocity noise [m/s] (default 0.001)"
     )
+    ap.add_argument("--rows", default=None, help="write the run's rows (trials.csv columns) to this CSV file")
+    ap.add_argument(
+        "--against",
+        default=None,
+        help="a --rows file of an earlier run of the same sample: what changed, trial by trial",
+    )
     add_set_arguments(ap)
     a = ap.parse_args(argv)
     if a.dither < 0 or a.dither == 1:
         ap.error(f"--dither {a.dither}: must be 0 (off) or at least 2 (a spread needs two runs)")
     if a.dither and not 0.0 < a.dither_noise <= 1.0:
         ap.error(f"--dither-noise {a.dither_noise:g}: must be in (0, 1] m/s (0 turns the noise off: K identical runs)")
+    before = None
+    if a.against:
+        try:
+            with open(a.against, newline="") as fh:
+                before = list(csv.DictReader(fh))
+        except OSError as exc:
+            ap.error(f"--against {a.against}: cannot read it: {exc.strerror or exc}")
+        if not before or not set(ROW_COLUMNS) <= set(before[0]):
+            ap.error(f"--against {a.against}: not a --rows file (trials.csv columns)")
+    if a.rows and not Path(a.rows).resolve().parent.is_dir():
+        ap.error(f"--rows {a.rows}: its folder does not exist")
     params, trials = params_and_trials(a)
     held = {t.subject for t in subject_split(trials, 0.3, 0)[1]}  # the calibrate CLI's default split
     pool = [t for t in trials if (t.subject in held) == a.held_out and (a.angle is None or t.angle == a.angle)]
@@ -202,6 +281,14 @@ def main(argv: list[str] | None = None) -> int:
             f" peak speed of who stood [m/s] {', '.join(speed) or '-'}"
         )
     print("  by direction (people/simulation):\n    " + "\n    ".join(parts))
+    written = [_as_written(r) for r in rows]
+    if before is not None:
+        paired(before, written, a.against)
+    if a.rows:
+        with open(a.rows, "w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=ROW_COLUMNS)
+            w.writeheader()
+            w.writerows(written)
     return 0
 
 
