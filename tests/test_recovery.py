@@ -488,3 +488,22 @@ def test_a_foot_dragged_before_any_step_does_not_leave_the_body_creeping():
     assert np.max(np.hypot(*(left - left[0]).T)) > 0.03  # the foot was dragged before any step
     assert s["time_to_rest_s"] is not None
     assert s["fall_time_s"] is None
+
+
+def test_an_oblique_push_is_stepped_toward_by_the_leg_on_its_side():
+    """A trial's high oblique push (DEL0696A PH135_2: 68 N, 0.775 s power sine from 135°,
+    1.77 m / 67 kg) drives the CoM forward and to the right, sideways at 0.44 of its
+    forward speed at the step decision. The right leg steps (the leg on the side the CoM
+    heads) and the body comes to rest. Before session 18 such a step counted as a forward
+    one, taken by the less-loaded left leg: the CoM was left to the right of the feet's
+    line, crept right for 2.5 s and needed a second step at 3.6 s after the onset, and the
+    run never came to rest."""
+    push = PushConfig(
+        force=68.0497179366342, duration=0.775, angle=135.0, profile="power-sine", exponent=1.635646949061708
+    )
+    r = simulate(Scenario(body=BodyConfig(1.77, 67.0), push=push, sim=trial_sim_config()))
+    s = r.summary
+    planned = [st for st in s["steps"] if st["kind"] != "passive"]
+    assert planned and planned[0]["foot"] == "right"
+    assert len(planned) == 1
+    assert s["time_to_rest_s"] is not None and s["fall_time_s"] is None
