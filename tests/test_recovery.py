@@ -18,6 +18,7 @@ from pushrecovery.data.scenario import trial_sim_config
 from pushrecovery.params import default_params
 from pushrecovery.push.push import resolve_push
 from pushrecovery.sim.simulation import Simulation
+from pushrecovery.sim.variability import Variability
 
 LOW = dict(force=58.0, duration=0.58)  # median low-intensity push of the trials
 HIGH = dict(force=100.0, duration=0.75)  # median high-intensity push
@@ -507,3 +508,19 @@ def test_an_oblique_push_is_stepped_toward_by_the_leg_on_its_side():
     assert planned and planned[0]["foot"] == "right"
     assert len(planned) == 1
     assert s["time_to_rest_s"] is not None and s["fall_time_s"] is None
+
+
+@pytest.mark.parametrize("seed", [2, 4, 8])
+def test_re_steps_after_a_noisy_push_from_behind_stay_forward(seed):
+    """200 N for 0.4 s from behind (40 N·s) under a perceived-velocity noise of 0.02 m/s
+    (the noisy balance map's): with the lateral threshold of the first step (0.4) for the
+    re-steps too, these three seeds turned sideways after the first step and fell
+    (BENCHMARKS.md, session 18); re-steps keep the threshold 0.5 and recover."""
+    r = simulate(
+        Scenario(
+            push=PushConfig(force=200.0, duration=0.4, angle=90.0),
+            sim=SimConfig(duration=5.0),
+            variability=Variability(seed=seed, velocity_noise=0.02),
+        )
+    )
+    assert r.summary["outcome"] == "stepped" and r.summary["fall_time_s"] is None

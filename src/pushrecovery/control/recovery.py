@@ -72,12 +72,16 @@ CLOSING_INSIDE = 0.01
 CLOSING_SHIFT_MAX = 1.5
 
 
-#: a step is lateral (the leg on the side the CoM heads, see _choose) when the CoM's
-#: sideways speed exceeds this fraction of its forward/backward speed. At 0.5 (until
+#: a first step is lateral (the leg on the side the CoM heads, see _choose) when the
+#: CoM's sideways speed exceeds this fraction of its forward/backward speed. At 0.5 (until
 #: session 18) an oblique push's forward step was taken by the less-loaded leg on the
 #: other side and left the CoM beside the feet's line, creeping sideways for seconds;
 #: 0.35 / 0.4 / 0.45 brought those runs to rest alike (BENCHMARKS.md, session 18)
 LATERAL_RATIO = 0.4
+#: the same for a step from standing after a step: 0.4 there turned the re-steps of
+#: pushes from behind under sensory noise sideways, and 3 of 10 noisy runs of 200 N for
+#: 0.4 s fell where none had
+RESTEP_LATERAL_RATIO = 0.5
 #: CoM speed [m/s] under which the after-step hold point stops following the CoM
 HOLD_LATCH_SPEED = 0.2
 #: fore-aft clearance [foot lengths] between the sole centres where a swing path crosses
@@ -295,7 +299,8 @@ class RecoveryController(Controller):
         """Swing leg and whether the step is a crossover, from where the CoM heads."""
         fwd, right = heading_frame(self.yaw)
         v_r = float(vel[:2] @ right)
-        if abs(v_r) > LATERAL_RATIO * abs(float(vel[:2] @ fwd)) or abs(v_r) > self.p.crossover_speed:
+        ratio = RESTEP_LATERAL_RATIO if self.sm.stepped else LATERAL_RATIO
+        if abs(v_r) > ratio * abs(float(vel[:2] @ fwd)) or abs(v_r) > self.p.crossover_speed:
             # Lateral: the CoM loads the leg on the side of motion. Fast, the unloaded leg
             # crosses in front of it (crossover); slower, the loaded leg steps straight
             # out (a side step: lifting it puts the body on the other foot, which falls
