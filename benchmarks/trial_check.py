@@ -211,6 +211,10 @@ def main(argv: list[str] | None = None) -> int:
     held = {t.subject for t in subject_split(trials, 0.3, 0)[1]}  # the calibrate CLI's default split
     pool = [t for t in trials if (t.subject in held) == a.held_out and (a.angle is None or t.angle == a.angle)]
     sample = stratified_sample(pool, a.n, 5) if a.n < len(pool) else pool
+    if before is not None and sorted(_key(r) for r in before) != sorted(
+        (t.subject, str(t.sc_index), t.push_name) for t in sample
+    ):
+        ap.error(f"--against {a.against}: its trials are not this sample's (same --n, --angle, --held-out?)")
     if a.dither > 0:
         dither(sample, params, a)
     t0 = time.perf_counter()

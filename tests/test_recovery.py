@@ -487,6 +487,11 @@ def test_a_foot_dragged_before_any_step_does_not_leave_the_body_creeping():
     k = int(np.searchsorted(rec.time, planned[0]["liftoff_s"] if planned else rec.time[-1]))
     left = rec.foot_pos[:k, 1, :2]
     assert np.max(np.hypot(*(left - left[0]).T)) > 0.03  # the foot was dragged before any step
+    # the drag counted as the first step: the re-step gate held steps back (step_ttbos_s
+    # 99 while TtBoS itself is finite) before any planned step, which it never does for a
+    # body that has not stepped
+    ex = rec.extras
+    assert np.any((ex["step_ttbos_s"][:k] >= 99.0) & (ex["ttbos_s"][:k] < 99.0))
     assert s["time_to_rest_s"] is not None
     assert s["fall_time_s"] is None
 

@@ -72,8 +72,9 @@ CLOSING_INSIDE = 0.01
 CLOSING_SHIFT_MAX = 1.5
 
 
-#: a first step is lateral (the leg on the side the CoM heads, see _choose) when the
-#: CoM's sideways speed exceeds this fraction of its forward/backward speed. At 0.5 (until
+#: a first step (before any step or relocated foot: LocomotionStateMachine.stepped) is
+#: lateral (the leg on the side the CoM heads, see _choose) when the CoM's sideways
+#: speed exceeds this fraction of its forward/backward speed. At 0.5 (until
 #: session 18) an oblique push's forward step was taken by the less-loaded leg on the
 #: other side and left the CoM beside the feet's line, creeping sideways for seconds;
 #: 0.35 / 0.4 / 0.45 brought those runs to rest alike (BENCHMARKS.md, session 18)
@@ -714,10 +715,12 @@ class RecoveryController(Controller):
                 # Going beyond the paper: a foot the push has dragged 3 cm before any
                 # step (an unplanned lift of the unloaded foot, "passive" in the summary)
                 # leaves the body in a stance no step chose; from then on it is held as
-                # after a step (the hold point with a_hold's CoM driving, the re-step
-                # gate). Without that, on the PD targets alone, such bodies crept at 2-6
-                # cm/s in their narrow, staggered stance and stepped backward seconds
-                # later (BENCHMARKS.md, session 18).
+                # after a step: the hold point with a_hold's CoM driving, the re-step
+                # gate, the re-step lateral ratio, and the full velocity compensation and
+                # ankle damping (vel_comp_before_step and ankle_damping_before_step end;
+                # both 1 in the shipped set). Without that, on the PD targets alone, such
+                # bodies crept at 2-6 cm/s in their narrow, staggered stance and stepped
+                # backward seconds later (BENCHMARKS.md, session 18).
                 self.sm.relocated()
                 self._ds_pel = None
                 self._hold = None

@@ -120,8 +120,9 @@ class LocomotionStateMachine:
 
     def relocated(self) -> None:
         """A foot has moved to a new place without a step (dragged by the push): the body
-        stands where no step put it, and is treated as after one from now on (the re-step
-        gate applies). Only while standing; a swing in progress is unchanged."""
+        stands where no step put it, and is treated as after one from now on (``stepped``:
+        the re-step gate applies, and the controller's after-step rules). Only while
+        standing; during a swing ``stepped`` is already set."""
         if self.state == STANDING:
             self.stepped = True
 
