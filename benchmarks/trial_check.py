@@ -123,10 +123,9 @@ def _key(row: dict) -> tuple[str, str, str]:
 
 def paired(before: list[dict], after: list[dict], label: str) -> None:
     """Print what changed between two runs of the same sample, trial by trial (rows as
-    ``trials.csv`` writes them: every value a string)."""
+    ``trials.csv`` writes them: every value a string; :func:`main` has checked that both
+    hold the same trials)."""
     old = {_key(r): r for r in before}
-    if sorted(old) != sorted(_key(r) for r in after):
-        raise SystemExit(f"--against {label}: its trials are not this sample's (same --n, --angle, --held-out?)")
     pairs = [(old[_key(r)], r) for r in after]
     changed = [(b, r) for b, r in pairs if any(b[c] != r[c] for c in SIMULATED)]
     angles = sorted({float(r["angle_deg"]) for _, r in changed})

@@ -87,8 +87,9 @@ def test_a_foot_moved_without_a_step_counts_as_the_first_step():
     after a step: the re-step gate holds from then on, and a micro-step cancelled after
     a relocation does not undo it."""
     sm = LocomotionStateMachine(0.5, restep_mos=0.0)
-    sm.relocated()
+    assert sm.relocated()  # it counts ...
     assert sm.stepped and sm.state == STANDING
+    assert not sm.relocated()  # ... once
     assert not sm.update(0.3, False, False, "r", mos=0.05).start  # XCoM inside: no step
     assert sm.update(0.3, False, False, "r", mos=-0.01).start
     sm.cancel()

@@ -711,7 +711,7 @@ class RecoveryController(Controller):
         a = d.xpos[self.foot_body[side]].copy()
         p = self.planted_xy.get(side)
         if p is None or math.hypot(a[0] - p[0], a[1] - p[1]) > 0.03:
-            if p is not None and self.sm.state == STANDING and not self.sm.stepped:
+            if p is not None and self.sm.relocated():
                 # Going beyond the paper: a foot the push has dragged 3 cm before any
                 # step (an unplanned lift of the unloaded foot, "passive" in the summary)
                 # leaves the body in a stance no step chose; from then on it is held as
@@ -721,7 +721,6 @@ class RecoveryController(Controller):
                 # both 1 in the shipped set). Without that, on the PD targets alone, such
                 # bodies crept at 2-6 cm/s in their narrow, staggered stance and stepped
                 # backward seconds later (BENCHMARKS.md, session 18).
-                self.sm.relocated()
                 self._ds_pel = None
                 self._hold = None
             self.planted_xy[side] = p = a[:2].copy()

@@ -118,13 +118,16 @@ class LocomotionStateMachine:
         self.state, self.swing = STANDING, None
         return Transition(stop=True)
 
-    def relocated(self) -> None:
+    def relocated(self) -> bool:
         """A foot has moved to a new place without a step (dragged by the push): the body
         stands where no step put it, and is treated as after one from now on (``stepped``:
         the re-step gate applies, and the controller's after-step rules). Only while
-        standing; during a swing ``stepped`` is already set."""
-        if self.state == STANDING:
-            self.stepped = True
+        standing before any step; returns whether it counted (during a swing, or after a
+        step, ``stepped`` is already set)."""
+        if self.state != STANDING or self.stepped:
+            return False
+        self.stepped = True
+        return True
 
     def cancel(self) -> None:
         """Abandon a step that was filtered out (micro-step): back to standing, and
