@@ -418,6 +418,63 @@ def test_entry_point_prints_one_line_and_exits_2(tmp_path):
     assert not target.exists()
 
 
+def _wait_for(predicate, proc, timeout: float = 120.0) -> None:
+    import time
+
+    t_end = time.monotonic() + timeout
+    while not predicate():
+        assert proc.poll() is None, "the run ended before the moment to stop it"
+        assert time.monotonic() < t_end, "timed out waiting"
+        time.sleep(0.02)
+
+
+def test_sigterm_while_writing_leaves_nothing_behind(tmp_path):
+    """SIGTERM (kill, timeout, a batch scheduler) during the writing of a run's outputs
+    is handled as Ctrl-C: status 143, one line, and no output folder left behind."""
+    import signal
+
+    script = Path(sys.executable).with_name("pushrecovery")
+    cmd = [str(script)] if script.exists() else [sys.executable, "-m", "pushrecovery"]
+    target = tmp_path / "out"
+    # a 10 s run with a video: the staged folder exists for the seconds of rendering
+    proc = subprocess.Popen(
+        [*cmd, "simulate", "--force", "40", "--sim-duration", "10", "--out", str(target)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        _wait_for(lambda: target.exists() and any(p.name.startswith(".partial-") for p in target.iterdir()), proc)
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert proc.returncode == 128 + signal.SIGTERM
+    assert "Traceback" not in err
+    assert err.splitlines() == ["pushrecovery: terminated"]
+    assert not target.exists()
+
+
+def test_a_staged_folder_left_by_a_killed_run_is_removed_by_the_next(tmp_path):
+    """A run killed outright (SIGKILL) cannot clean up: its ``.partial-<pid>-*`` folder is
+    removed by the next run into the same folder; one of a live process is left alone."""
+    from pushrecovery.io.run_folder import staged_output
+
+    out = tmp_path / "out"
+    out.mkdir()
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    stale = out / f".partial-{int(dead.stdout)}-abc"
+    (stale / "trials.csv").parent.mkdir()
+    (stale / "trials.csv").write_text("x\n")
+    live = out / f".partial-{os.getpid()}-def"
+    live.mkdir()
+    with staged_output(out) as tmp:
+        (tmp / "a.txt").write_text("a\n")
+    assert not stale.exists()
+    assert live.is_dir()
+    assert (out / "a.txt").read_text() == "a\n"
+
+
 # --------------------------------------------------------------------------- end to end
 
 
@@ -553,6 +610,10 @@ def test_no_video(tmp_path):
         (["--seed", "-3", "--torque-noise", "0.05"], ("seed -3", "0 to 4294967295")),
         (["--seed", "4294967296", "--torque-noise", "0.05"], ("seed 4294967296", "0 to 4294967295")),
         (["--noise-time", "0", "--torque-noise", "0.05"], ("noise correlation time = 0", "greater than 0")),
+        (["--seed", "3"], ("--seed 3 without noise changes nothing", "--velocity-noise")),
+        (["--noise-time", "0.5"], ("--noise-time 0.5 without noise changes nothing",)),
+        (["--sample-rate", "100"], ("--sample-rate 100", "needs profile 'file'", "'triangle'")),
+        (["--height", "nan"], ("height must be a finite number between 1.4 and 2.1 m", "got nan")),
     ],
 )
 def test_bad_noise_is_refused(tmp_path, out, flags, fragments):
@@ -562,6 +623,41 @@ def test_bad_noise_is_refused(tmp_path, out, flags, fragments):
 def test_sweep_repeats_need_noise(tmp_path):
     argv = ["sweep", "--forces", "40", "--durations", "0.2", "--repeats", "3", "--out", tmp_path / "m"]
     assert_user_error(tmp_path, argv, "repeats = 3 without noise")
+
+
+def test_sweep_seeds_stay_in_the_seed_range(tmp_path):
+    """Repeat r runs with seed + r: the last must be a seed that simulate takes too."""
+    argv = ["sweep", "--forces", "40", "--durations", "0.2", "--repeats", "2", "--velocity-noise", "0.01"]
+    argv += ["--seed", "4294967295", "--out", tmp_path / "m"]
+    assert_user_error(tmp_path, argv, "repeats = 2 from seed 4294967295", "4294967296", "at most 4294967294")
+
+
+def test_the_api_takes_the_seeds_the_cli_takes():
+    from pushrecovery import Variability
+    from pushrecovery.errors import PushRecoveryError
+
+    assert Variability(seed=2**32 - 1).seed == 2**32 - 1
+    with pytest.raises(
+        PushRecoveryError, match=r"variability seed = 4294967296: must be an integer from 0 to 4294967295"
+    ):
+        Variability(seed=2**32)
+
+
+def test_a_scenario_file_given_as_parameters_is_named_so(tmp_path):
+    """--params with a scenario file that has no [params] table: say so, and point to --config."""
+    f = tmp_path / "scenario.toml"
+    f.write_text("[body]\nheight = 1.8\n")
+    argv = sim_args(tmp_path / "o", *FAST, "--params", f)
+    assert_user_error(tmp_path, argv, "has no [params] table", "[body]", "--config")
+
+
+def test_save_refuses_a_folder_that_is_not_a_path(tmp_path):
+    from pushrecovery import Scenario, SimConfig, simulate
+    from pushrecovery.errors import PushRecoveryError
+
+    r = simulate(Scenario(sim=SimConfig(duration=0.6)))
+    with pytest.raises(PushRecoveryError, match=r"save: the output folder must be a path, got 5"):
+        r.save(5)
 
 
 def test_simulate_takes_the_uncalibrated_set_by_name(tmp_path):

@@ -143,7 +143,11 @@ def test_missing_config_file(tmp_path):
 def test_missing_parameter_file_is_called_one(tmp_path):
     par = tmp_path / "nope.toml"
     assert_user_error(
-        tmp_path, ["simulate", "--params", par, "--out", tmp_path / "out"], "cannot read parameter file", str(par)
+        tmp_path,
+        ["simulate", "--params", par, "--out", tmp_path / "out"],
+        "cannot read parameter file",
+        str(par),
+        "'uncalibrated'",
     )
 
 

@@ -211,6 +211,18 @@ def test_a_series_name_that_is_a_folder_is_an_error(tmp_path):
     assert not has_series(tmp_path / "elsewhere")
 
 
+@pytest.mark.parametrize("present", ["trial_com.csv", "trial_force.csv"])
+def test_a_series_file_without_its_partner_is_an_error(tmp_path, present):
+    """One of the pair alone (a file lost in a copy) is not 'no series here'."""
+    from pushrecovery.data.series import COM_FILE, FORCE_FILE, has_series
+    from pushrecovery.errors import PushRecoveryError
+
+    (tmp_path / present).write_text("0\n")
+    missing = FORCE_FILE if present == COM_FILE else COM_FILE
+    with pytest.raises(PushRecoveryError, match=f"{present} has no partner {missing}"):
+        has_series(tmp_path)
+
+
 def test_a_table_without_the_series_trial_draws_no_trajectory_figure(tmp_path):
     """The series in a folder belong to one trial; a table that lacks it (here three rows
     of another subject) gets no trajectory comparison, not a comparison with the nearest

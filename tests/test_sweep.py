@@ -203,6 +203,13 @@ def test_a_value_listed_twice_is_refused():
         parse_range("10,20,10", "--forces")
 
 
+@pytest.mark.parametrize("text", ["100,,200", "100,200,", ",100"])
+def test_a_list_with_an_empty_item_is_refused(text):
+    """An empty item is a typo (a value left out), not something to drop silently."""
+    with pytest.raises(PushRecoveryError, match=r"has an empty item"):
+        parse_range(text, "--forces")
+
+
 def test_a_huge_range_is_refused_before_it_is_built():
     """0:1e9:1 would be a billion-value list before any check (memory, then a range
     error); it is refused from its count alone."""

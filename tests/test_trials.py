@@ -8,6 +8,7 @@ repository and skip when it is absent. Malformed-file tests write small syntheti
 from __future__ import annotations
 
 import dataclasses
+import json
 import os
 from pathlib import Path
 from statistics import median
@@ -405,11 +406,46 @@ def test_validate_of_a_table_without_one_simulable_row_is_an_error(tmp_path):
     rows = [dict(r, mass="nan") for r in SYNTH]
     path = write_table(tmp_path / "trials.csv", rows)
     out = tmp_path / "val"
-    rc, stdout, err = run_cli(["validate", "--trials", path, "--out", out, "--quiet"])
+    rc, stdout, err = run_cli(["validate", "--trials", path, "--out", out, "--quiet", "--skip-bad-rows"])
     assert rc == 2 and stdout == ""
     assert err.count("\n") == 1, err
     assert "can be simulated: 3 rejected, the first (row 1) because column 'mass': 'nan'" in err
     assert not out.exists()
+
+
+@pytest.mark.parametrize("command", ["validate", "calibrate"])
+def test_a_malformed_row_stops_validate_and_calibrate(tmp_path, command):
+    """One bad row in an otherwise good table: by default the one-line error naming the
+    file, row and column, status 2, nothing written (a malformed data file is bad input);
+    ``--skip-bad-rows`` is how to run the rest."""
+    from conftest import run_cli
+
+    rows = [dict(r) for r in SYNTH]
+    rows[1]["mass"] = "nan"
+    path = write_table(tmp_path / "trials.csv", rows)
+    out = tmp_path / "out"
+    rc, stdout, err = run_cli([command, "--trials", path, "--out", out, "--quiet"])
+    assert rc == 2 and stdout == ""
+    assert err.count("\n") == 1, err
+    assert f"{path}: row 2" in err and "column 'mass': 'nan'" in err and "--skip-bad-rows" in err
+    assert not out.exists()
+
+
+def test_validate_skips_bad_rows_only_when_asked(tmp_path):
+    """``--skip-bad-rows``: the bad row is reported on stderr and in report.md, the others
+    are simulated (status 0)."""
+    from conftest import run_cli
+
+    rows = [dict(r) for r in SYNTH]
+    rows[1]["mass"] = "nan"
+    path = write_table(tmp_path / "trials.csv", rows)
+    out = tmp_path / "val"
+    argv = ["validate", "--trials", path, "--out", out, "--quiet", "--skip-bad-rows", "--workers", "1"]
+    rc, _, err = run_cli([*argv, "--trajectory-runs", "0"])
+    assert rc == 0, err
+    assert f"row 2 of {path} not simulated: column 'mass': 'nan'" in err
+    assert json.loads((out / "validation.json").read_text())["n_trials"] == len(SYNTH) - 1
+    assert "row 2: column 'mass': 'nan'" in (out / "report.md").read_text()
 
 
 @pytest.mark.parametrize("subjects", [",", ""])

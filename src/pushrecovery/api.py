@@ -125,6 +125,7 @@ def load_scenario(
                     merged[name].pop(b, None)
         merged[name].update(given)
     _check_exponent(merged["push"], (overrides or {}).get("push", {}), where_file)
+    _check_sample_rate(merged["push"], (overrides or {}).get("push", {}), where_file)
     has_push = bool(merged["push"])
     objs = {
         name: dataclass_from_mapping(cls, merged[name], f"[{name}]{where_file}")
@@ -153,6 +154,22 @@ def _check_exponent(push: dict[str, Any], cli: Mapping[str, Any], where_file: st
     raise exponent_error(what, profile)
 
 
+def _check_sample_rate(push: dict[str, Any], cli: Mapping[str, Any], where_file: str) -> None:
+    """A sample rate given (``--sample-rate``, or ``sample_rate`` in ``[push]``) with a
+    profile other than ``file`` would be ignored: an error that says where it was given."""
+    profile = push.get("profile", PushConfig.profile)
+    if "sample_rate" not in push or profile == "file" or profile not in PROFILES:
+        return
+    v = push["sample_rate"]
+    shown = f"{v:g}" if isinstance(v, int | float) and not isinstance(v, bool) else short_repr(v)
+    what = (
+        f"--sample-rate {shown}"
+        if cli.get("sample_rate") is not None
+        else f"sample_rate = {shown} in [push]{where_file}"
+    )
+    raise PushRecoveryError(f"{what} is the rate of a force file: it needs profile 'file', not {profile!r}")
+
+
 @dataclass
 class Result:
     """A finished run: the inputs, the recording, what happened and its summary."""
@@ -171,6 +188,8 @@ class Result:
         ``output`` an :class:`OutputConfig` or a mapping of its fields (``{"video": False}``)."""
         from pushrecovery.io.run_folder import write_run
 
+        if not isinstance(out, str | PathLike):
+            raise PushRecoveryError(f"save: the output folder must be a path, got {short_repr(out)}")
         if not str(out).strip():  # Path("") would be the current folder
             raise PushRecoveryError("the output folder is empty: give a folder path")
         if isinstance(output, Mapping):

@@ -47,14 +47,25 @@ def _path(text: str) -> str:
 def _seed(text: str) -> int:
     """A random seed: an integer 0 .. 2**32 - 1 (the range numpy's legacy seeding, which
     the particle swarm uses, takes)."""
+    from pushrecovery.sim.variability import MAX_SEED
+
     try:
         v = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer seed (0 to 4294967295)") from None
-    if not 0 <= v <= 2**32 - 1:
-        raise argparse.ArgumentTypeError(f"seed {v} is out of range: must be 0 to 4294967295")
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer seed (0 to {MAX_SEED})") from None
+    if not 0 <= v <= MAX_SEED:
+        raise argparse.ArgumentTypeError(f"seed {v} is out of range: must be 0 to {MAX_SEED}")
     return v
 
+
+TRIALS_HELP = (
+    "trial folder or trials.csv (default $PUSHRECOVERY_DATA, else ../shared/data/push-trials beside the "
+    "repository the package runs from)"
+)
+SKIP_HELP = (
+    "leave out the table's rows that cannot be simulated (each reported on stderr and in report.md) instead "
+    "of stopping at the first with an error"
+)
 
 PARAMS_HELP = (
     "parameter TOML file ([params] table), or 'uncalibrated' for the calibration's starting values "
@@ -153,15 +164,19 @@ def _add_push_args(p: argparse.ArgumentParser) -> None:
     x = g.add_mutually_exclusive_group()
     x.add_argument("--force", type=_number, help="peak push force [N]")
     x.add_argument("--impulse", type=_number, help="push impulse [N·s] (instead of --force)")
-    g.add_argument("--duration", type=_number, help="push duration [s]")
+    g.add_argument(
+        "--duration", type=_number, help="push duration [s] (default 0.4; with --profile file: the file's length)"
+    )
     g.add_argument("--angle", type=_number, help="push direction [deg]: 90 from behind, 0/180 lateral")
-    g.add_argument("--start", type=_number, help="push onset [s] (default 1.0)")
+    g.add_argument("--start", type=_number, help="push onset [s] (default 1.0; at least the 0.5 s settle phase)")
     g.add_argument("--profile", help="rectangle, triangle (default), half-sine, power-sine or file")
     g.add_argument(
         "--exponent", type=_number, help="p of the power-sine profile sin(pi u)^p (default 2; power-sine only)"
     )
     g.add_argument("--force-file", dest="file", type=_path, help="CSV force series (one value in N per sample)")
-    g.add_argument("--sample-rate", type=_number, help="sample rate of --force-file [Hz] (default 200)")
+    g.add_argument(
+        "--sample-rate", type=_number, help="sample rate of --force-file [Hz] (default 200; --profile file only)"
+    )
     g.add_argument("--push-body", dest="body", help="body pushed (default thorax)")
     g.add_argument(
         "--push-height",
@@ -218,7 +233,22 @@ def _variability_argument(args):
     """The Variability the noise flags give (flags left out keep its defaults)."""
     from pushrecovery.sim.variability import Variability
 
-    return Variability(**{k: v for k, v in _variability_overrides(args).items() if v is not None})
+    v = Variability(**{k: v for k, v in _variability_overrides(args).items() if v is not None})
+    _check_noise_given(args, v)
+    return v
+
+
+def _check_noise_given(args, variability) -> None:
+    """``--seed`` or ``--noise-time`` without any noise would change nothing: an error, as
+    ``--repeats`` without noise is."""
+    if variability.active:
+        return
+    for flag, value in (("--seed", args.seed), ("--noise-time", args.noise_time)):
+        if value is not None:
+            raise PushRecoveryError(
+                f"{flag} {value:g} without noise changes nothing: give --velocity-noise, --position-noise or "
+                "--torque-noise (or a [variability] table with one)"
+            )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -277,8 +307,9 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument(
         "--trials",
         type=_path,
-        help="trial folder or trials.csv (default $PUSHRECOVERY_DATA or ../shared/data/push-trials)",
+        help=TRIALS_HELP,
     )
+    v.add_argument("--skip-bad-rows", dest="skip_bad_rows", action="store_true", help=SKIP_HELP)
     v.add_argument("--params", type=_path, help=PARAMS_HELP)
     v.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="worker processes (default: all cores)")
     v.add_argument("--limit", type=int, help="simulate only the first N trials (a quick look)")
@@ -306,8 +337,9 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument(
         "--trials",
         type=_path,
-        help="trial folder or trials.csv (default $PUSHRECOVERY_DATA or ../shared/data/push-trials)",
+        help=TRIALS_HELP,
     )
+    c.add_argument("--skip-bad-rows", dest="skip_bad_rows", action="store_true", help=SKIP_HELP)
     c.add_argument(
         "--stage",
         default="model",
@@ -392,6 +424,7 @@ def _cmd_simulate(args) -> int:
         "variability": _variability_overrides(args),
     }
     scenario, output = load_scenario(args.config, overrides)
+    _check_noise_given(args, scenario.variability)
     if args.params:
         # over the scenario's [params]; 'uncalibrated' names the starting values, as for
         # sweep, validate and calibrate
@@ -449,6 +482,32 @@ def _cmd_sweep(args) -> int:
     return 0
 
 
+def _load_table(args, path, verb: str):
+    """The trials of the table at ``path`` and its rejected rows. A bad row is a one-line
+    error naming the file, row and column (status 2), unless ``--skip-bad-rows``: then each
+    is reported on stderr ("row N of FILE not <verb>: why") and left out, and a table none
+    of whose rows can be simulated is still an error."""
+    from pushrecovery.data.trials import BadRowError, load_trials
+
+    if not args.skip_bad_rows:
+        try:
+            return load_trials(path, strict=True), []
+        except BadRowError as exc:
+            raise PushRecoveryError(f"{exc} (--skip-bad-rows leaves such rows out)") from None
+    trials, rejected = load_trials(path, strict=False)
+    _require_trials(trials, rejected, path)
+    for row, why in rejected:
+        print(f"pushrecovery: row {row} of {path} not {verb}: {why}", file=sys.stderr)
+    return trials, rejected
+
+
+def _subject_list(subjects, most: int = 30) -> str:
+    """'its subjects are A, B, ... (n)': the ids a --subjects / --holdout may name."""
+    ids = sorted(subjects)
+    shown = ", ".join(ids[:most]) + (f", ... ({len(ids)} in all)" if len(ids) > most else "")
+    return f"its subjects are {shown}"
+
+
 def _require_trials(trials, rejected, path) -> None:
     """A table none of whose rows can be simulated is an error, not a run of 0 trials."""
     if not trials:
@@ -476,23 +535,23 @@ def _out_apart_from_data(out: Path, data: Path) -> None:
 def _cmd_validate(args) -> int:
     from pushrecovery.analysis.validate import run_validation, summarize, write_validation
     from pushrecovery.data.series import COM_FILE, FORCE_FILE, attach_series
-    from pushrecovery.data.trials import default_data_dir, load_trials
+    from pushrecovery.data.trials import default_data_dir
     from pushrecovery.validation.trajectories import compare_trajectory
 
     path = Path(args.trials) if args.trials else default_data_dir()
-    trials, rejected = load_trials(path, strict=False)
-    _require_trials(trials, rejected, path)
+    trials, rejected = _load_table(args, path, "simulated")
     trials = attach_series(trials, path)
     every = trials  # the trajectory figure's trial is found in the whole table
-    for row, why in rejected:
-        print(f"pushrecovery: row {row} of {path} not simulated: {why}", file=sys.stderr)
     if args.subjects is not None:
         wanted = {x.strip() for x in args.subjects.split(",") if x.strip()}
         if not wanted:
             raise PushRecoveryError(f"--subjects {args.subjects!r}: name at least one subject")
         unknown = wanted - {t.subject for t in trials}
         if unknown:
-            raise PushRecoveryError(f"unknown subject(s) {', '.join(sorted(unknown))} in {path}")
+            raise PushRecoveryError(
+                f"--subjects: unknown subject(s) {', '.join(sorted(unknown))} in {path}: "
+                f"{_subject_list({t.subject for t in trials})}"
+            )
         trials = [t for t in trials if t.subject in wanted]
     if args.limit is not None:
         if args.limit < 1:
@@ -567,7 +626,9 @@ def _holdout_split(trials, text: str, path) -> tuple[list, list]:
         raise PushRecoveryError(f"--holdout {text!r}: name at least one subject")
     unknown = wanted - subjects
     if unknown:
-        raise PushRecoveryError(f"--holdout: unknown subject(s) {', '.join(sorted(unknown))} in {path}")
+        raise PushRecoveryError(
+            f"--holdout: unknown subject(s) {', '.join(sorted(unknown))} in {path}: {_subject_list(subjects)}"
+        )
     if wanted == subjects:
         raise PushRecoveryError(f"--holdout names all {len(subjects)} subjects: leave at least one to calibrate on")
     return [t for t in trials if t.subject not in wanted], [t for t in trials if t.subject in wanted]
@@ -585,7 +646,7 @@ def _cmd_calibrate(args) -> int:
     from pushrecovery.calibration.optimize import calibrate, check_bounds
     from pushrecovery.data.scenario import trial_sim_config
     from pushrecovery.data.series import attach_series
-    from pushrecovery.data.trials import calibration_sample, default_data_dir, load_trials, subject_split
+    from pushrecovery.data.trials import calibration_sample, default_data_dir, subject_split
     from pushrecovery.errors import check_choice
     from pushrecovery.io.run_folder import check_outputs, make_folder, remove_created, staged_output
     from pushrecovery.params import ModelParams
@@ -610,10 +671,7 @@ def _cmd_calibrate(args) -> int:
         if v < 1:
             raise PushRecoveryError(f"{what} {v}: must be at least 1")
     path = Path(args.trials) if args.trials else default_data_dir()
-    trials, rejected = load_trials(path, strict=False)
-    _require_trials(trials, rejected, path)
-    for row, why in rejected:
-        print(f"pushrecovery: row {row} of {path} not used: {why}", file=sys.stderr)
+    trials, _ = _load_table(args, path, "used")
     trials = attach_series(trials, path)
     if args.holdout is not None:
         cal, val = _holdout_split(trials, args.holdout, path)
@@ -761,9 +819,32 @@ def _check_gl_backend() -> None:
         )
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (what ``kill``, ``timeout`` and batch schedulers send), raised in the main
+    process as Ctrl-C is, so that the same clean-up runs: staged outputs removed, worker
+    processes stopped."""
+
+
+def _on_sigterm(main_pid: int):
+    def handler(signum, frame):
+        if os.getpid() != main_pid:  # a forked worker, stopped by its pool: just end
+            os._exit(128 + signum)
+        raise Terminated
+
+    return handler
+
+
 def main(argv: list[str] | None = None) -> int:
+    import signal
+    import threading
+
     parser = build_parser()
     args = parser.parse_args(argv)
+    # signal handlers can only be set from the main thread (main() called from another
+    # thread keeps the default SIGTERM)
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGTERM, _on_sigterm(os.getpid()))
     try:
         _check_gl_backend()
         if args.command == "simulate":
@@ -779,7 +860,13 @@ def main(argv: list[str] | None = None) -> int:
     except PushRecoveryError as exc:
         print(f"pushrecovery: error: {exc}", file=sys.stderr)
         return 2
+    except Terminated:
+        print("pushrecovery: terminated", file=sys.stderr)
+        return 128 + signal.SIGTERM
     except KeyboardInterrupt:
         print("pushrecovery: interrupted", file=sys.stderr)
         return 130
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
     return 1  # pragma: no cover

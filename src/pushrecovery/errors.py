@@ -83,18 +83,27 @@ def check_range(
     unit: str = "",
     lo_open: bool = False,
 ) -> float:
-    """Check ``lo <= value <= hi`` (``lo < value`` when ``lo_open``) and return it."""
-    v = check_finite(name, value)
+    """Check ``lo <= value <= hi`` (``lo < value`` when ``lo_open``) and return it as a
+    float. A NaN, an infinity or a non-number is refused with the same allowed range in
+    its message; an infinite ``hi`` is no upper bound."""
+    if hi is not None and math.isinf(hi) and hi > 0:
+        hi = None
     u = f" {unit}" if unit else ""
-    bad_lo = lo is not None and (v <= lo if lo_open else v < lo)
-    bad_hi = hi is not None and v > hi
-    if bad_lo or bad_hi:
-        if lo is not None and hi is not None:
-            allowed = f"greater than {lo:g} and at most {hi:g}{u}" if lo_open else f"between {lo:g} and {hi:g}{u}"
-        elif lo is not None:
-            allowed = f"{'greater than' if lo_open else 'at least'} {lo:g}{u}"
-        else:
-            allowed = f"at most {hi:g}{u}"
+    if lo is not None and hi is not None:
+        allowed = f"greater than {lo:g} and at most {hi:g}{u}" if lo_open else f"between {lo:g} and {hi:g}{u}"
+    elif lo is not None:
+        allowed = f"{'greater than' if lo_open else 'at least'} {lo:g}{u}"
+    elif hi is not None:
+        allowed = f"at most {hi:g}{u}"
+    else:
+        allowed = ""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise PushRecoveryError(f"{name} must be a number{' ' + allowed if allowed else ''}, got {value!r}") from None
+    if not math.isfinite(v):
+        raise PushRecoveryError(f"{name} must be a finite number{' ' + allowed if allowed else ''}, got {value!r}")
+    if (lo is not None and (v <= lo if lo_open else v < lo)) or (hi is not None and v > hi):
         raise PushRecoveryError(f"{name} = {value!r}{u} is out of range: must be {allowed}")
     return v
 

@@ -231,6 +231,11 @@ def params_argument(value: str | None, base: ModelParams | None = None) -> Model
         return base or default_params()
     if value == "uncalibrated":
         return uncalibrated_params()
+    if not os.path.exists(value):
+        raise PushRecoveryError(
+            f"cannot read parameter file {value!r}: it does not exist (give a parameter TOML file, or "
+            "'uncalibrated' for the calibration's starting values)"
+        )
     return load_params(value, base)
 
 
@@ -262,6 +267,12 @@ def load_params(path, base: ModelParams | None = None) -> ModelParams:
             )
         table = data["params"]
     else:
+        tables = sorted(k for k in data if k in SCENARIO_TABLES and isinstance(data[k], dict))
+        if tables:
+            raise PushRecoveryError(
+                f"the parameter file {path} has no [params] table, and its [{tables[0]}] table is a scenario "
+                "file's: give the parameters as a [params] table (or top-level keys), and a scenario with --config"
+            )
         table = data
     base = base or default_params()
     merged = {**dataclasses.asdict(base), **table}

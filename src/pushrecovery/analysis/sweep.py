@@ -64,7 +64,10 @@ def parse_range(text: str, name: str) -> list[float]:
                     "(a larger step, or a shorter range)"
                 )
             return [round(a + i * c, 10) for i in range(n)]
-        vals = [float(x) for x in text.split(",") if x.strip()]
+        items = text.split(",")
+        if len(items) > 1 and not all(x.strip() for x in items):
+            raise PushRecoveryError(f"{name} {text!r} has an empty item: give comma-separated numbers, each once")
+        vals = [float(x) for x in items if x.strip()]
         if not vals or not all(math.isfinite(v) for v in vals):
             raise ValueError
         if len(vals) > MAX_RANGE_VALUES:

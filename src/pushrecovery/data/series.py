@@ -71,14 +71,22 @@ class MeasuredTrajectory:
 
 
 def has_series(data_dir: str | Path) -> bool:
-    """True when ``data_dir`` holds both the CoM and the force series (a folder or other
-    non-file by one of their names is an error, not a folder without series)."""
+    """True when ``data_dir`` holds both the CoM and the force series, False when neither
+    (one without the other, or a folder or other non-file by one of their names, is an
+    error, not a folder without series)."""
     root = Path(data_dir)
     for name in (COM_FILE, FORCE_FILE):
         p = root / name
         if p.exists() and not p.is_file():
             raise PushRecoveryError(f"{p}: is not a file (the measured series are CSV files)")
-    return (root / COM_FILE).is_file() and (root / FORCE_FILE).is_file()
+    com, force = (root / COM_FILE).is_file(), (root / FORCE_FILE).is_file()
+    if com != force:  # one without the other: a file lost in a copy, not a folder without series
+        there, missing = (COM_FILE, FORCE_FILE) if com else (FORCE_FILE, COM_FILE)
+        raise PushRecoveryError(
+            f"{root / there} has no partner {missing} in {root}: the measured series come as a pair; add it, or "
+            f"remove {there}"
+        )
+    return com and force
 
 
 def measured_trajectory(data_dir: str | Path) -> MeasuredTrajectory:

@@ -177,7 +177,12 @@ def _read_text(path: Path, what: str) -> str:
 
 
 class _RowError(Exception):
-    """A bad value of one row (becomes a rejected row or a PushRecoveryError)."""
+    """A bad value of one row (becomes a rejected row or a :class:`BadRowError`)."""
+
+
+class BadRowError(PushRecoveryError):
+    """A row of a trial table that cannot be simulated (:func:`load_trials` in strict
+    mode): the table itself is readable, and ``strict=False`` would leave the row out."""
 
 
 def _number(cells: dict[str, str], col: str) -> float:
@@ -205,7 +210,11 @@ def _choice(cells: dict[str, str], col: str, allowed: tuple[float, ...]) -> floa
 def _in_range(cells: dict[str, str], col: str, lo: float, hi: float, unit: str, lo_open: bool = False) -> float:
     v = _number(cells, col)
     if (v <= lo if lo_open else v < lo) or v > hi:
-        allowed = f"greater than {lo:g} and at most {hi:g}" if lo_open else f"between {lo:g} and {hi:g}"
+        first = f"greater than {lo:g}" if lo_open else f"at least {lo:g}"
+        if math.isinf(hi):
+            allowed = first
+        else:
+            allowed = f"greater than {lo:g} and at most {hi:g}" if lo_open else f"between {lo:g} and {hi:g}"
         raise _RowError(f"column {col!r}: {v:g} {unit} is out of range: must be {allowed} {unit}")
     return v
 
@@ -331,7 +340,7 @@ def load_trials(path: str | Path | None = None, strict: bool = True):
             trials.append(_parse_row(dict(zip(header, values, strict=True)), row))
         except _RowError as exc:
             if strict:
-                raise PushRecoveryError(f"{p}: row {row} (line {ln}): {exc}") from None
+                raise BadRowError(f"{p}: row {row} (line {ln}): {exc}") from None
             rejected.append((row, str(exc)))
     if not trials and not rejected:
         raise PushRecoveryError(f"{p}: row 1: the table has a header but no data rows")

@@ -48,7 +48,7 @@ class OutputConfig:
     def __post_init__(self) -> None:
         check_bool("video", self.video)
         check_bool("plots", self.plots)
-        check_range("video fps", check_real("video fps", self.fps), 1.0, 240.0, unit="1/s")
+        check_range("video fps", check_real("video fps", self.fps), 1.0, 240.0, unit="frames/s")
         for name, size in zip(("width", "height"), OFFSCREEN_SIZE, strict=True):
             top = size - size % 16  # within the model's offscreen framebuffer
             v = getattr(self, name)

@@ -133,6 +133,27 @@ def _first_existing_parent(p: Path) -> Path:
     return p
 
 
+#: Name prefix of :func:`staged_output`'s temporary folder, followed by the writing
+#: process's id and a random part: ``.partial-<pid>-<random>``.
+PARTIAL_PREFIX = ".partial-"
+
+
+def _remove_stale_partials(out: Path) -> None:
+    """Remove the temporary folders that a run killed outright (SIGKILL, a power cut)
+    left in ``out``: those whose process no longer exists. Ctrl-C and SIGTERM remove
+    their own; a live process's (another run writing here now) is left alone."""
+    for p in out.glob(f"{PARTIAL_PREFIX}*-*"):
+        pid = p.name[len(PARTIAL_PREFIX) :].split("-", 1)[0]
+        if not (pid.isdigit() and p.is_dir() and not p.is_symlink()):
+            continue
+        try:
+            os.kill(int(pid), 0)
+        except ProcessLookupError:
+            shutil.rmtree(p, ignore_errors=True)
+        except (PermissionError, OverflowError, ValueError):  # another user's process, or not a pid
+            continue
+
+
 @contextlib.contextmanager
 def staged_output(out: Path, keep_folder: bool = False, owned: tuple[str, ...] = ()):
     """Write a set of output files into ``out`` all at once, or not at all.
@@ -156,7 +177,8 @@ def staged_output(out: Path, keep_folder: bool = False, owned: tuple[str, ...] =
         earlier = _earlier_outputs(out, owned)
         if (out / MARKER).exists() and not (out / MARKER).is_file():
             raise PushRecoveryError(f"{str(out / MARKER)!r} is not a file: use another output folder")
-        tmp = Path(tempfile.mkdtemp(prefix=".partial-", dir=out))
+        _remove_stale_partials(out)
+        tmp = Path(tempfile.mkdtemp(prefix=f"{PARTIAL_PREFIX}{os.getpid()}-", dir=out))
     except OSError as exc:
         raise PushRecoveryError(f"output folder {str(out)!r} cannot be written: {exc.strerror or exc}") from None
     try:

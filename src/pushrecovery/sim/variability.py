@@ -39,6 +39,10 @@ import numpy as np
 
 from pushrecovery.errors import PushRecoveryError, check_int, check_range, check_real
 
+#: Largest seed [-]: 2**32 - 1, the range of numpy's legacy seeding (which the particle
+#: swarm uses), the same for every seed the package takes.
+MAX_SEED = 2**32 - 1
+
 
 @dataclass(frozen=True)
 class Variability:
@@ -64,6 +68,8 @@ class Variability:
     def __post_init__(self) -> None:
         # a numpy integer is stored as an int
         object.__setattr__(self, "seed", check_int(f"variability seed = {self.seed!r}", self.seed, 0))
+        if self.seed > MAX_SEED:
+            raise PushRecoveryError(f"variability seed = {self.seed}: must be an integer from 0 to {MAX_SEED}")
         for name in ("velocity_noise", "position_noise", "torque_noise", "noise_time"):
             check_real(f"variability {name}", getattr(self, name))
         check_range("velocity noise", self.velocity_noise, 0.0, 1.0, unit="m/s")
@@ -83,13 +89,20 @@ class Variability:
 
 
 def check_repeats(repeats: int, variability: Variability | None) -> int:
-    """Check a number of runs per case: an integer 1-10000, more than one only with noise."""
+    """Check a number of runs per case: an integer 1-10000, more than one only with noise,
+    and repeat r's seed (``variability.seed + r``) a seed too (at most :data:`MAX_SEED`)."""
     if isinstance(repeats, bool) or not isinstance(repeats, int) or not 1 <= repeats <= 10000:
         raise PushRecoveryError(f"repeats = {repeats!r}: must be an integer from 1 to 10000")
     if repeats > 1 and (variability is None or not variability.active):
         raise PushRecoveryError(
             f"repeats = {repeats} without noise would repeat identical runs: "
             "give --velocity-noise, --position-noise or --torque-noise"
+        )
+    if variability is not None and variability.seed + repeats - 1 > MAX_SEED:
+        raise PushRecoveryError(
+            f"repeats = {repeats} from seed {variability.seed}: the last run's seed would be "
+            f"{variability.seed + repeats - 1}, above the largest seed {MAX_SEED}; give a seed of at most "
+            f"{MAX_SEED - repeats + 1}"
         )
     return repeats
 
