@@ -54,6 +54,17 @@ def test_calibrate_cli_tiny(tmp_path):
     # resuming the finished run returns at once with the same result
     rc, _, _ = run_cli(argv)
     assert rc == 0 and json.loads((out / "calibration.json").read_text())["values"] == meta["values"]
+    # resuming with another problem: one line naming what differs, both values, and how to go on
+    before = sorted((f.name, f.read_bytes()) for f in out.iterdir())
+    other = list(argv)
+    other[argv.index("--particles") + 1], other[argv.index("--weights") + 1] = "3", "w_rest=0.4"
+    rc, _, err = run_cli(other)
+    assert rc == 2 and err.count("\n") == 1, err
+    assert (
+        f"checkpoint {out / 'checkpoint_cma.json'} belongs to another calibration: n_particles 2 there, 3 now; "
+        "weights.w_rest 0.5 there, 0.4 now; start afresh with --no-resume" in err
+    ), err
+    assert sorted((f.name, f.read_bytes()) for f in out.iterdir()) == before  # nothing written
 
 
 def test_calibrate_cli_refuses_bad_weights(tmp_path):

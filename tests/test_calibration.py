@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import hashlib
 import json
 import math
 import pickle
@@ -171,10 +172,32 @@ def test_checkpoint_resume_is_exact(runs, trials):
     # a finished checkpoint returns at once; another problem's checkpoint is refused
     again = calibrate(trials, NAMES, BASE, iters=ITERS, evaluator=None, checkpoint=folder / "full.json", **kw)
     assert again == full
-    with pytest.raises(PushRecoveryError, match="belongs to another calibration"):
-        calibrate(trials, NAMES, BASE, iters=ITERS, checkpoint=folder / "full.json", **{**kw, "seed": 3})
-    with pytest.raises(PushRecoveryError, match="more than iters"):
-        calibrate(trials, NAMES, BASE, iters=1, checkpoint=folder / "full.json", **kw)
+    # the refusal names what differs, with the checkpoint's value and this run's, and how to go on
+    ckpt = folder / "full.json"
+    with pytest.raises(PushRecoveryError, match="belongs to another calibration") as e:
+        calibrate(trials, NAMES, BASE, iters=ITERS, checkpoint=ckpt, **{**kw, "seed": 3})
+    assert f"another calibration: seed {SEED} there, 3 now; start afresh with --no-resume" in str(e.value)
+    assert "give another --out" in str(e.value) and "\n" not in str(e.value)
+    other = dataclasses.replace(BASE, kd_ankle=120.0)
+    with pytest.raises(PushRecoveryError) as e:
+        calibrate(trials, NAMES, other, iters=ITERS, checkpoint=ckpt, **{**kw, "bounds": ((0.9, 20.0), BOUNDS[1])})
+    assert ": bounds.a_PUSH [0.8, 2.2] there, [0.9, 2.2] now; base_params.kd_ankle 150 there, 120 now; " in str(e.value)
+    label = f"S/PM90_1/SC0 #{hashlib.sha256(repr(trials[1]).encode()).hexdigest()[:8]}"
+    with pytest.raises(
+        PushRecoveryError, match=rf"trials \['S/PM90_1/SC0 #\w{{8}}', '{label}'\] there, \['{label}'\] now"
+    ):
+        calibrate(trials[1:], NAMES, BASE, iters=ITERS, checkpoint=ckpt, **kw)
+    # a checkpoint of a version that kept no summary: the possible causes
+    old = json.loads(ckpt.read_text())
+    del old["problem"]
+    (folder / "old.json").write_text(json.dumps(old))
+    with pytest.raises(
+        PushRecoveryError, match=r"another calibration \(trials, parameters, bounds, seed, .*--no-resume"
+    ):
+        calibrate(trials, NAMES, BASE, iters=ITERS, checkpoint=folder / "old.json", **{**kw, "seed": 3})
+    msg = f"has already run {ITERS} iterations, more than iters = 1: give --iters {ITERS} or more to continue it"
+    with pytest.raises(PushRecoveryError, match=msg + r" \(iters in Python\), or --no-resume to start over"):
+        calibrate(trials, NAMES, BASE, iters=1, checkpoint=ckpt, **kw)
 
 
 def test_dask_gives_the_local_costs(trials):

@@ -59,11 +59,78 @@ def test_sweep_runs_in_parallel_and_resumes(tmp_path):
     assert len(read_sweep(out / "sweep.csv")) == 4
 
 
-def test_resume_with_another_sweep_is_refused(tmp_path):
+def test_resume_with_another_sweep_is_refused(tmp_path, capsys):
+    """The refusal names the first keys that differ, with the folder's value and this
+    sweep's (nested keys with dots, long lists shortened), and how to go on."""
     out = tmp_path / "map"
     run_sweep(SweepSpec(forces=(0.0,), durations=(0.2,)), out, workers=1, progress=False)
-    with pytest.raises(PushRecoveryError, match="holds a different sweep"):
-        run_sweep(SweepSpec(forces=(10.0,), durations=(0.2,)), out, workers=1, progress=False)
+    before = sorted((p.name, p.read_bytes()) for p in out.iterdir())
+    fix = "; remove the folder or give another --out"
+    cases = {
+        "forces [0] there, [10] now" + fix: SweepSpec(forces=(10.0,), durations=(0.2,)),
+        "angle 90 there, 0 now" + fix: SweepSpec(forces=(0.0,), durations=(0.2,), angle=0.0),
+        "body.mass 70 there, 80 now; params.step_delay": SweepSpec(
+            forces=(0.0,),
+            durations=(0.2,),
+            body=dataclasses.replace(SweepSpec((0.0,), (0.2,)).body, mass=80.0),
+            params=dataclasses.replace(SPEC.params, step_delay=0.1),
+        ),
+        "forces [0] there, [0, 10, ..., 200] (21 values) now; durations [0.2] there, [0.2, 0.3] now" + fix: SweepSpec(
+            forces=tuple(10.0 * i for i in range(21)), durations=(0.2, 0.3)
+        ),
+    }
+    for what, spec in cases.items():
+        with pytest.raises(PushRecoveryError) as e:
+            run_sweep(spec, out, workers=1, progress=False)
+        assert str(e.value).startswith(f"{out} holds a different sweep ({out / 'sweep.json'}): {what}"), str(e.value)
+    assert sorted((p.name, p.read_bytes()) for p in out.iterdir()) == before  # nothing written
+    # the CLI: the same one line, exit 2
+    rc = main(
+        [
+            "sweep",
+            "--forces",
+            "0",
+            "--durations",
+            "0.2",
+            "--angle",
+            "45",
+            "--params",
+            "uncalibrated",
+            "--out",
+            str(out),
+            "--quiet",
+        ]
+    )
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1, err
+    assert (
+        err
+        == f"pushrecovery: error: {out} holds a different sweep ({out / 'sweep.json'}): angle 90 there, 45 now{fix}\n"
+    )
+
+
+def test_differences_name_the_keys_compactly():
+    """The refusals' account of what differs: dotted keys, whole floats without .0, a long
+    list shortened, or followed to its first differing item when only items differ."""
+    from pushrecovery.errors import differences
+
+    forces = [10.0 * i for i in range(21)]
+    assert differences({"angle": 90.0, "body": {"mass": 70.0}}, {"angle": 0.0, "body": {"mass": 70.5}}) == (
+        "angle 90 there, 0 now; body.mass 70 there, 70.5 now"
+    )
+    assert differences({"forces": forces}, {"forces": forces[:11]}) == (
+        "forces [0, 10, ..., 200] (21 values) there, [0, 10, ..., 100] (11 values) now"
+    )
+    moved = forces[:5] + [55.0] + forces[6:]
+    assert differences({"forces": forces}, {"forces": moved}) == "forces[5] 50 there, 55 now"
+    assert differences({"forces": forces}, {"forces": [f + 1 for f in forces]}) == (
+        "forces[0] 0 there, 1 now (21 of 21 items differ)"
+    )
+    assert differences({"a": 1, "b": 2, "c": 3}, {"a": 2, "b": 3, "c": 4, "d": "x"}) == (
+        "a 1 there, 2 now; b 2 there, 3 now; and 2 more"
+    )
+    assert differences({"p": {}}, {"p": {"step_delay": 0.1}}) == "p.step_delay absent there, 0.1 now"
+    assert differences({"a": [1.0]}, {"a": [1]}) == ""
 
 
 def test_cli_sweep(tmp_path, capsys):
@@ -294,7 +361,9 @@ def test_a_sweep_folder_of_a_version_without_a_new_parameter_resumes(tmp_path):
     (out / "sweep.json").write_text(json.dumps(meta))
     run_sweep(SPEC, out, workers=1, progress=False)  # resumes: nothing to run, no error
     changed = SweepSpec(SPEC.forces, SPEC.durations, params=dataclasses.replace(SPEC.params, step_delay=0.1))
-    with pytest.raises(PushRecoveryError, match="holds a different sweep"):
+    with pytest.raises(
+        PushRecoveryError, match=r"holds a different sweep \(.*\): params.step_delay absent there, 0.1 now;"
+    ):
         run_sweep(changed, out, workers=1, progress=False)
 
 

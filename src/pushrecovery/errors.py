@@ -23,6 +23,63 @@ def short_repr(value, limit: int = 120) -> str:
     return r if len(r) <= limit else r[: limit - 3] + "..."
 
 
+_ABSENT = object()  # a key that one side of :func:`differences` lacks
+
+
+def compact(value, limit: int = 60) -> str:
+    """A JSON-like ``value`` (numbers, strings, lists, dicts) short, for a message: a whole
+    float without its ``.0`` (``90``, not ``90.0``), a list of more than 4 items as its
+    first two, ``...`` and its last, with its length (``[0, 10, ..., 200] (21 values)``),
+    the whole cut to about ``limit`` characters."""
+    if value is _ABSENT:
+        return "absent"
+    if isinstance(value, float) and value.is_integer() and abs(value) < 1e15:
+        return str(int(value))
+    if isinstance(value, list | tuple):
+        items = [compact(v, limit) for v in value]
+        if len(items) > 4:
+            return f"[{', '.join(items[:2])}, ..., {items[-1]}] ({len(items)} values)"
+        return _cut(f"[{', '.join(items)}]", limit)
+    if isinstance(value, dict):
+        return _cut("{" + ", ".join(f"{k}: {compact(v, limit)}" for k, v in value.items()) + "}", limit)
+    return short_repr(value, limit)
+
+
+def _cut(text: str, limit: int) -> str:
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def differences(old, new, limit: int = 2) -> str:
+    """Where ``old`` and ``new`` (JSON-like, e.g. two run descriptions) differ, for a
+    message: the first ``limit`` differing keys with both values (:func:`compact`),
+    ``"angle 90 there, 0 now"``, joined by ``"; "`` and followed by ``"; and N more"``;
+    ``""`` if they are equal. "There" is ``old`` (what a file holds), "now" is ``new``
+    (what this run asks for); a key on one side only is ``absent`` on the other.
+
+    Nested dicts are followed, their keys named with dots (``body.mass``). A long list
+    (more than 4 items) of the same length on both sides is followed to its first
+    differing item, with how many differ (``forces[5] 50 there, 55 now (2 of 21 items
+    differ)``): shortened, the two lists could look alike. A short list is shown whole.
+    """
+
+    def walk(path: str, a, b) -> list[str]:
+        if isinstance(a, dict) and isinstance(b, dict):
+            found = []
+            for k in [*b, *(k for k in a if k not in b)]:
+                found += walk(f"{path}.{k}" if path else str(k), a.get(k, _ABSENT), b.get(k, _ABSENT))
+            return found
+        if isinstance(a, list) and isinstance(b, list) and len(a) == len(b) > 4:
+            items = [d for i, (x, y) in enumerate(zip(a, b, strict=True)) if (d := walk(f"{path}[{i}]", x, y))]
+            if len(items) > 1:
+                return [f"{items[0][0]} ({len(items)} of {len(a)} items differ)"]
+            return items[0][:1] if items else []
+        return [f"{path or 'the whole'} {compact(a)} there, {compact(b)} now"] if a != b else []
+
+    found = walk("", old, new)
+    shown = "; ".join(found[:limit])
+    return shown + (f"; and {len(found) - limit} more" if len(found) > limit else "")
+
+
 def check_real(name: str, value: float) -> float:
     """Return ``value`` unchanged if it is a real number (an int, a float, a numpy number).
 

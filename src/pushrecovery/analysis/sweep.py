@@ -5,7 +5,7 @@ reuses the model for all its cells. Rows are appended to ``sweep.csv`` as they f
 so an interrupted sweep resumes where it stopped: cells already in the file are not
 recomputed. A cell's run stops as a validation trial's does: once the body has been at
 rest for 1 s (its CoM settled within 1 cm), or 0.5 s after a fall. ``sweep.json`` records the sweep's definition; resuming with another
-definition is an error.
+definition is an error that names what differs (``angle 90 there, 0 now``).
 
 (We measured the alternative, MuJoCo 4's ``mujoco.batch``: it steps the physics of all
 cells on a C thread pool, but this controller is Python code per simulation, run
@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from pushrecovery.body.model import BodyConfig
-from pushrecovery.errors import PushRecoveryError, check_finite, check_range, short_repr
+from pushrecovery.errors import PushRecoveryError, check_finite, check_range, differences, short_repr
 from pushrecovery.params import ModelParams
 from pushrecovery.sim.variability import Variability, check_repeats
 
@@ -266,9 +266,13 @@ def run_sweep(spec: SweepSpec, out: Path, workers: int = 1, progress: bool = Tru
             raise PushRecoveryError(
                 f"{meta_path} is not a sweep description ({exc}); use another --out folder to start a new one"
             ) from None
-        if _older_fields_filled(old, meta) != json.loads(json.dumps(meta)):
+        old, now = _older_fields_filled(old, meta), json.loads(json.dumps(meta))
+        if old != now:
+            # name what differs (angle, body.mass, forces...): the folder may be of a sweep run long ago
+            what = differences(old, now)
             raise PushRecoveryError(
-                f"{out} holds a different sweep ({meta_path}); use another --out folder to start a new one"
+                f"{out} holds a different sweep ({meta_path}){': ' + what if what else ''}; remove the folder or "
+                "give another --out"
             )
     else:
         if _has_rows(csv_path):

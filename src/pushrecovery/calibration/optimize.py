@@ -17,7 +17,10 @@ best costs to infinity, so the swarm would forget its personal bests between ite
 After every iteration a checkpoint (JSON: positions, velocities, personal and global
 bests, cost history, iteration count, RNG state and a fingerprint of the problem) is
 written atomically (temporary file, then ``os.replace``); ``resume=True`` continues from
-an existing checkpoint, refusing one written for another problem.
+an existing checkpoint, refusing one written for another problem. The fingerprint (a
+hash) decides; beside it the checkpoint keeps a summary of the problem (``problem``:
+trial labels, names, bounds, seed, ..., the parameter and weight values), from which the
+refusal names what differs (``seed 0 there, 3 now``).
 
 Determinism. pyswarms draws its random numbers from numpy's *global* legacy RNG
 (``np.random.uniform`` for r1 and r2 in ``compute_velocity``, ``np.random.random_sample``
@@ -57,6 +60,7 @@ second, ignored coordinate (a flat direction of the cost, which CMA-ES leaves al
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import math
@@ -73,7 +77,7 @@ import numpy as np
 
 from pushrecovery.calibration.cost import CostWeights, JointStageWeights, LocalEvaluator, particle_costs, vector_params
 from pushrecovery.data.trials import Trial, check_trials
-from pushrecovery.errors import PushRecoveryError, check_instance, check_int, short_repr
+from pushrecovery.errors import PushRecoveryError, check_instance, check_int, differences, short_repr
 from pushrecovery.params import BOUNDS, ModelParams, bounds_of, default_params
 
 #: PSO options of the reference implementation (PySwarms GlobalBestPSO).
@@ -173,6 +177,50 @@ def _fingerprint(**parts) -> str:
     """A hash of everything that defines the optimisation problem and run."""
     text = json.dumps({k: repr(v) for k, v in sorted(parts.items())}, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _problem(*, trials, names, lo, hi, options, **parts) -> dict:
+    """What a checkpoint records of its problem, besides the fingerprint, so that a refused
+    resume can name what differs: the parts of :func:`_fingerprint` as JSON, each trial as
+    its label and a short hash of its values (``BAB0597A/PH90_2/SC0 #3f2a9c1d``: the
+    trials' data would make the checkpoint large), the bounds by parameter."""
+
+    def plain(v):
+        if dataclasses.is_dataclass(v) and not isinstance(v, type):
+            return {f.name: plain(getattr(v, f.name)) for f in dataclasses.fields(v)}
+        if isinstance(v, dict):
+            return {str(k): plain(x) for k, x in v.items()}
+        if isinstance(v, list | tuple | np.ndarray):
+            return [plain(x) for x in v]
+        if isinstance(v, np.generic):
+            return v.item()
+        return v if v is None or isinstance(v, bool | int | float | str) else repr(v)
+
+    labels = [
+        f"{t.subject}/{t.push_name}/SC{t.sc_index} #{hashlib.sha256(repr(t).encode()).hexdigest()[:8]}" for t in trials
+    ]
+    bounds = {n: [a, b] for n, a, b in zip(names, lo, hi, strict=True)}
+    return {"trials": labels, "names": list(names), "bounds": plain(bounds), "options": plain(options)} | {
+        k: plain(v) for k, v in parts.items()
+    }
+
+
+def _checkpoint_differs(path: Path, state: dict, problem: dict) -> PushRecoveryError:
+    """The refusal of checkpoint ``path`` (``state``), whose fingerprint is not this
+    problem's: it names what differs from ``problem`` where the checkpoint records its own
+    summary (those of earlier versions do not), and how to go on."""
+    fix = "start afresh with --no-resume (resume=False in Python), or give another --out (another checkpoint file)"
+    old = state.get("problem")
+    if not isinstance(old, dict):  # written before checkpoints kept a summary
+        why = (
+            " (trials, parameters, bounds, seed, swarm size, options, weights or simulation settings differ, or "
+            "another version of pushrecovery wrote it): "
+        )
+    else:
+        what = differences(old, json.loads(json.dumps(problem)))
+        # nothing in the summary differs: the reprs that the fingerprint hashes changed
+        why = f": {what}; " if what else " (another version of pushrecovery wrote it): "
+    return PushRecoveryError(f"checkpoint {path} belongs to another calibration{why}{fix}")
 
 
 def check_bounds(names: tuple[str, ...], bounds) -> tuple[np.ndarray, np.ndarray]:
@@ -290,7 +338,7 @@ def calibrate(
     if not isinstance(options, dict | None):
         raise PushRecoveryError(f"calibrate's options must be a dict, got {short_repr(options)}")
     options = dict(options or {})
-    fingerprint = _fingerprint(
+    parts = dict(
         optimizer=optimizer,
         names=names,
         lo=lo.tolist(),
@@ -303,13 +351,17 @@ def calibrate(
         weights=weights,
         sim=sim,
     )
+    # what every checkpoint carries of its problem: the fingerprint decides, the summary explains
+    ident = {"fingerprint": _fingerprint(**parts), "problem": _problem(**{**parts, "options": options})}
     ckpt = Path(checkpoint) if checkpoint is not None else None
     state = None
     if ckpt is not None and resume and ckpt.exists():
-        state = _load_checkpoint(ckpt, optimizer, fingerprint)
-        if state["iteration"] > iters:
+        state = _load_checkpoint(ckpt, optimizer, ident)
+        n = state["iteration"]
+        if n > iters:
             raise PushRecoveryError(
-                f"checkpoint {ckpt} has already run {state['iteration']} iterations, more than iters = {iters}"
+                f"checkpoint {ckpt} has already run {n} iterations, more than iters = {iters}: give --iters {n} or "
+                "more to continue it (iters in Python), or --no-resume to start over (resume=False in Python)"
             )
 
     def cost(X: np.ndarray) -> np.ndarray:
@@ -317,7 +369,7 @@ def calibrate(
 
     run = _run_pso if optimizer == "pso" else _run_cma
     x, best, history = run(
-        cost, lo, hi, n_particles, iters, seed, options, base_params, names, ckpt, fingerprint, state, progress
+        cost, lo, hi, n_particles, iters, seed, options, base_params, names, ckpt, ident, state, progress
     )
     return _result(x, best, history, names, base_params, optimizer)
 
@@ -327,7 +379,7 @@ def calibrate(
 CHECKPOINT_MAX_BYTES = 100_000_000
 
 
-def _load_checkpoint(path: Path, optimizer: str, fingerprint: str) -> dict:
+def _load_checkpoint(path: Path, optimizer: str, ident: dict) -> dict:
     try:
         fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))  # a FIFO does not block the open
         with os.fdopen(fd, "rb") as fh:
@@ -353,11 +405,8 @@ def _load_checkpoint(path: Path, optimizer: str, fingerprint: str) -> dict:
     fmt = _PSO_FORMAT if optimizer == "pso" else _CMA_FORMAT
     if not isinstance(state, dict) or state.get("format") != fmt:
         raise PushRecoveryError(f"checkpoint {path} is not a {optimizer} calibration checkpoint")
-    if state.get("fingerprint") != fingerprint:
-        raise PushRecoveryError(
-            f"checkpoint {path} belongs to another calibration (trials, parameters, bounds, seed, swarm size, "
-            "options, weights or simulation settings differ, or another version of pushrecovery wrote it): remove it, start afresh (--no-resume; resume=False in Python) or use another file"
-        )
+    if state.get("fingerprint") != ident["fingerprint"]:
+        raise _checkpoint_differs(path, state, ident["problem"])
     n = state.get("iteration")
     if type(n) is not int or n < 1:  # bool is not an iteration count
         raise PushRecoveryError(
@@ -378,7 +427,7 @@ def _bar(progress: bool, start: int, iters: int, desc: str):
 # ---------------------------------------------------------------- PSO
 
 
-def _run_pso(cost, lo, hi, n_particles, iters, seed, options, base_params, names, ckpt, fingerprint, state, progress):
+def _run_pso(cost, lo, hi, n_particles, iters, seed, options, base_params, names, ckpt, ident, state, progress):
     opts = {**REFERENCE_PSO_OPTIONS, **options}
     unknown = set(opts) - set(REFERENCE_PSO_OPTIONS)
     if unknown:
@@ -422,7 +471,7 @@ def _run_pso(cost, lo, hi, n_particles, iters, seed, options, base_params, names
             if ckpt is not None:
                 doc = {
                     "format": _PSO_FORMAT,
-                    "fingerprint": fingerprint,
+                    **ident,
                     "names": list(names),
                     "iteration": i + 1,
                     "position": swarm.position.tolist(),
@@ -481,7 +530,7 @@ def _pso_state(state: dict, n_particles: int, dims: int) -> dict[str, np.ndarray
 # ---------------------------------------------------------------- CMA-ES
 
 
-def _run_cma(cost, lo, hi, n_particles, iters, seed, options, base_params, names, ckpt, fingerprint, state, progress):
+def _run_cma(cost, lo, hi, n_particles, iters, seed, options, base_params, names, ckpt, ident, state, progress):
     import cma
 
     span = hi - lo
@@ -529,7 +578,7 @@ def _run_cma(cost, lo, hi, n_particles, iters, seed, options, base_params, names
             if ckpt is not None:
                 doc = {
                     "format": _CMA_FORMAT,
-                    "fingerprint": fingerprint,
+                    **ident,
                     "names": list(names),
                     "iteration": i + 1,
                     "asked": asked,  # each generation in [0, 1]-scaled coordinates (a padding column for one name)
