@@ -328,3 +328,18 @@ def test_video_sizes_beyond_the_framebuffer_are_refused(kw, fragment):
     with pytest.raises(PushRecoveryError, match=fragment):
         OutputConfig(**kw)
     assert OutputConfig(width=1920, height=1072).height == 1072
+
+
+@pytest.mark.parametrize(
+    ("table", "flag", "fragments"),
+    [
+        ("[sim]\nduration = -3\n", ["--sim-duration", "1.5"], ("[sim] of", "duration = -3")),
+        ('[output]\nvideo = "yes"\n', ["--no-video"], ("video in [output] of", "'yes'")),
+    ],
+)
+def test_a_bad_value_in_the_file_is_an_error_even_when_a_flag_replaces_it(tmp_path, table, flag, fragments):
+    """The file is checked as written: a flag over a bad value does not make the file good."""
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text(table)
+    argv = ["simulate", "--config", cfg, *flag, "--no-video", "--out", tmp_path / "out"]
+    assert_user_error(tmp_path, argv, str(cfg), *fragments)

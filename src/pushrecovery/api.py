@@ -117,6 +117,15 @@ def load_scenario(
     # dataclass's starting values
     merged["params"] = {**asdict(default_params()), **merged["params"]}
     for name, table in (overrides or {}).items():
+        if name != "push" and data.get(name) and any(v is not None for v in table.values()):
+            # the file's own values are checked before a flag replaces one: a bad value in
+            # the file is an error even where this run would not use it ([push]'s fields
+            # depend on each other, so only the run's merged push is checked)
+            where = f"[{name}]{where_file}"
+            try:
+                dataclass_from_mapping(_SECTIONS[name], dict(merged[name]), where)
+            except PushRecoveryError as exc:
+                raise PushRecoveryError(str(exc) if where in str(exc) else f"{where}: {exc}") from None
         given = {k: v for k, v in table.items() if v is not None}
         if name == "push":
             # force and impulse are alternatives: giving one replaces the file's other
