@@ -120,14 +120,16 @@ def check_instance(name: str, value, cls: type, hint: str = "") -> None:
         raise PushRecoveryError(f"{name} must be a {cls.__name__}, got {short_repr(value)}{more}")
 
 
-def check_finite(name: str, value: float) -> float:
-    """Return ``value`` as float, or raise if it is NaN, infinite or not a number."""
+def check_finite(name: str, value: float, allowed: str = "") -> float:
+    """Return ``value`` as float, or raise if it is NaN, infinite or not a number
+    (``allowed``, e.g. "between 1.4 and 2.1 m", then says what is allowed)."""
+    more = f" {allowed}" if allowed else ""
     try:
         v = float(value)
     except (TypeError, ValueError):
-        raise PushRecoveryError(f"{name} must be a number, got {value!r}") from None
+        raise PushRecoveryError(f"{name} must be a number{more}, got {value!r}") from None
     if not math.isfinite(v):
-        raise PushRecoveryError(f"{name} must be a finite number, got {value!r}")
+        raise PushRecoveryError(f"{name} must be a finite number{more}, got {value!r}")
     return v
 
 
@@ -154,12 +156,7 @@ def check_range(
         allowed = f"at most {hi:g}{u}"
     else:
         allowed = ""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise PushRecoveryError(f"{name} must be a number{' ' + allowed if allowed else ''}, got {value!r}") from None
-    if not math.isfinite(v):
-        raise PushRecoveryError(f"{name} must be a finite number{' ' + allowed if allowed else ''}, got {value!r}")
+    v = check_finite(name, value, allowed)
     if (lo is not None and (v <= lo if lo_open else v < lo)) or (hi is not None and v > hi):
         raise PushRecoveryError(f"{name} = {value!r}{u} is out of range: must be {allowed}")
     return v
