@@ -456,23 +456,52 @@ def test_sigterm_while_writing_leaves_nothing_behind(tmp_path):
 
 
 def test_a_staged_folder_left_by_a_killed_run_is_removed_by_the_next(tmp_path):
-    """A run killed outright (SIGKILL) cannot clean up: its ``.partial-<pid>-*`` folder is
-    removed by the next run into the same folder; one of a live process is left alone."""
-    from pushrecovery.io.run_folder import staged_output
+    """A run killed outright (SIGKILL) cannot clean up: its ``.partial-<tag>-*`` folder is
+    removed by the next run into the same folder. One of a live process, and one of
+    another machine or container (whose process ids mean nothing here), are left alone."""
+    from pushrecovery.io.run_folder import _process_tag, staged_output
 
     out = tmp_path / "out"
     out.mkdir()
     dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
-    stale = out / f".partial-{int(dead.stdout)}-abc"
+    stale = out / f".partial-{_process_tag(int(dead.stdout))}-abc"
     (stale / "trials.csv").parent.mkdir()
     (stale / "trials.csv").write_text("x\n")
-    live = out / f".partial-{os.getpid()}-def"
+    live = out / f".partial-{_process_tag()}-def"
     live.mkdir()
+    elsewhere = out / f".partial-0000abcd.{int(dead.stdout)}-ghi"  # the same pid, another machine
+    elsewhere.mkdir()
     with staged_output(out) as tmp:
+        assert tmp.name.startswith(f".partial-{_process_tag()}-")
         (tmp / "a.txt").write_text("a\n")
     assert not stale.exists()
-    assert live.is_dir()
+    assert live.is_dir() and elsewhere.is_dir()
     assert (out / "a.txt").read_text() == "a\n"
+
+
+def test_a_forked_worker_ends_quietly_on_sigterm():
+    """A pool's worker (forked, so it inherits the SIGTERM handler) stopped by its pool
+    exits with status 143 at once, without the main process's clean-up or a traceback."""
+    import signal
+
+    from pushrecovery.cli import _on_sigterm
+
+    r, w = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # pragma: no cover - the child: never back into pytest
+        try:
+            os.close(r)
+            signal.signal(signal.SIGTERM, _on_sigterm(os.getppid()))  # as inherited from the main process
+            os.write(w, b"x")
+            signal.pause()
+        finally:
+            os._exit(1)  # only reached if the handler raised or returned
+    os.close(w)
+    assert os.read(r, 1) == b"x"  # the handler is set
+    os.kill(pid, signal.SIGTERM)
+    _, status = os.waitpid(pid, 0)
+    os.close(r)
+    assert os.WIFEXITED(status) and os.WEXITSTATUS(status) == 128 + signal.SIGTERM
 
 
 # --------------------------------------------------------------------------- end to end

@@ -343,3 +343,12 @@ def test_a_bad_value_in_the_file_is_an_error_even_when_a_flag_replaces_it(tmp_pa
     cfg.write_text(table)
     argv = ["simulate", "--config", cfg, *flag, "--no-video", "--out", tmp_path / "out"]
     assert_user_error(tmp_path, argv, str(cfg), *fragments)
+
+
+def test_a_file_value_valid_with_the_flags_beside_it_passes(tmp_path):
+    """The file's check takes the flags for the keys the file leaves out: a mass that is
+    valid at the --height given (BMI 45 at 2.0 m; 62 at the default 1.70 m) is accepted."""
+    cfg = tmp_path / "heavy.toml"
+    cfg.write_text("[body]\nmass = 180\n")
+    scenario, _ = load_scenario(cfg, {"body": {"height": 2.0}})
+    assert (scenario.body.height, scenario.body.mass) == (2.0, 180.0)

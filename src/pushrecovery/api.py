@@ -117,16 +117,18 @@ def load_scenario(
     # dataclass's starting values
     merged["params"] = {**asdict(default_params()), **merged["params"]}
     for name, table in (overrides or {}).items():
-        if name != "push" and data.get(name) and any(v is not None for v in table.values()):
+        given = {k: v for k, v in table.items() if v is not None}
+        if name != "push" and data.get(name) and given:
             # the file's own values are checked before a flag replaces one: a bad value in
-            # the file is an error even where this run would not use it ([push]'s fields
-            # depend on each other, so only the run's merged push is checked)
+            # the file is an error even where this run would not use it. The flags fill
+            # only the keys the file leaves out, so that a check tying fields together
+            # (height and mass: the BMI) sees the run's other values, not the defaults.
+            # [push]'s fields depend on each other more, so only the run's push is checked.
             where = f"[{name}]{where_file}"
             try:
-                dataclass_from_mapping(_SECTIONS[name], dict(merged[name]), where)
+                dataclass_from_mapping(_SECTIONS[name], {**merged[name], **given, **data[name]}, where)
             except PushRecoveryError as exc:
                 raise PushRecoveryError(str(exc) if where in str(exc) else f"{where}: {exc}") from None
-        given = {k: v for k, v in table.items() if v is not None}
         if name == "push":
             # force and impulse are alternatives: giving one replaces the file's other
             for a, b in (("force", "impulse"), ("impulse", "force")):

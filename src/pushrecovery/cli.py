@@ -63,8 +63,8 @@ TRIALS_HELP = (
     "repository the package runs from)"
 )
 SKIP_HELP = (
-    "leave out the table's rows that cannot be simulated (each reported on stderr and in report.md) instead "
-    "of stopping at the first with an error"
+    "leave out the table's rows that cannot be simulated (each reported on stderr{}) instead of stopping at "
+    "the first with an error"
 )
 
 PARAMS_HELP = (
@@ -246,7 +246,7 @@ def _check_noise_given(args, variability) -> None:
     for flag, value in (("--seed", args.seed), ("--noise-time", args.noise_time)):
         if value is not None:
             raise PushRecoveryError(
-                f"{flag} {value:g} without noise changes nothing: give --velocity-noise, --position-noise or "
+                f"{flag} {value} without noise changes nothing: give --velocity-noise, --position-noise or "
                 "--torque-noise (or a [variability] table with one)"
             )
 
@@ -309,7 +309,9 @@ def build_parser() -> argparse.ArgumentParser:
         type=_path,
         help=TRIALS_HELP,
     )
-    v.add_argument("--skip-bad-rows", dest="skip_bad_rows", action="store_true", help=SKIP_HELP)
+    v.add_argument(
+        "--skip-bad-rows", dest="skip_bad_rows", action="store_true", help=SKIP_HELP.format(" and in report.md")
+    )
     v.add_argument("--params", type=_path, help=PARAMS_HELP)
     v.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="worker processes (default: all cores)")
     v.add_argument("--limit", type=int, help="simulate only the first N trials (a quick look)")
@@ -339,7 +341,7 @@ def build_parser() -> argparse.ArgumentParser:
         type=_path,
         help=TRIALS_HELP,
     )
-    c.add_argument("--skip-bad-rows", dest="skip_bad_rows", action="store_true", help=SKIP_HELP)
+    c.add_argument("--skip-bad-rows", dest="skip_bad_rows", action="store_true", help=SKIP_HELP.format(""))
     c.add_argument(
         "--stage",
         default="model",
@@ -825,6 +827,9 @@ class Terminated(KeyboardInterrupt):
     processes stopped."""
 
 
+_NOT_SET = object()
+
+
 def _on_sigterm(main_pid: int):
     def handler(signum, frame):
         if os.getpid() != main_pid:  # a forked worker, stopped by its pool: just end
@@ -842,7 +847,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     # signal handlers can only be set from the main thread (main() called from another
     # thread keeps the default SIGTERM)
-    previous = None
+    previous = _NOT_SET
     if threading.current_thread() is threading.main_thread():
         previous = signal.signal(signal.SIGTERM, _on_sigterm(os.getpid()))
     try:
@@ -867,6 +872,6 @@ def main(argv: list[str] | None = None) -> int:
         print("pushrecovery: interrupted", file=sys.stderr)
         return 130
     finally:
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+        if previous is not _NOT_SET:  # None: a handler set from C, restored as the default
+            signal.signal(signal.SIGTERM, signal.SIG_DFL if previous is None else previous)
     return 1  # pragma: no cover

@@ -12,9 +12,11 @@ from __future__ import annotations
 
 import contextlib
 import fnmatch
+import hashlib
 import json
 import os
 import shutil
+import socket
 import stat
 import tempfile
 from pathlib import Path
@@ -133,17 +135,31 @@ def _first_existing_parent(p: Path) -> Path:
     return p
 
 
-#: Name prefix of :func:`staged_output`'s temporary folder, followed by the writing
-#: process's id and a random part: ``.partial-<pid>-<random>``.
+#: Name prefix of :func:`staged_output`'s temporary folder, followed by the writer's
+#: process tag and a random part: ``.partial-<tag>-<random>`` (see :func:`_process_tag`).
 PARTIAL_PREFIX = ".partial-"
+
+
+def _process_tag(pid: int | None = None) -> str:
+    """``<machine>.<pid>`` of a process on this machine: ``<machine>`` is 8 hex digits
+    of the host name and pid namespace, so that a process id is only ever looked up
+    where it means that process (another host or container writing into a shared folder
+    has another tag)."""
+    ns = ""
+    with contextlib.suppress(OSError):
+        ns = str(os.stat("/proc/self/ns/pid").st_ino)
+    machine = hashlib.sha256(f"{socket.gethostname()}:{ns}".encode()).hexdigest()[:8]
+    return f"{machine}.{os.getpid() if pid is None else pid}"
 
 
 def _remove_stale_partials(out: Path) -> None:
     """Remove the temporary folders that a run killed outright (SIGKILL, a power cut)
-    left in ``out``: those whose process no longer exists. Ctrl-C and SIGTERM remove
-    their own; a live process's (another run writing here now) is left alone."""
-    for p in out.glob(f"{PARTIAL_PREFIX}*-*"):
-        pid = p.name[len(PARTIAL_PREFIX) :].split("-", 1)[0]
+    left in ``out``: those of this machine whose process no longer exists. Ctrl-C and
+    SIGTERM remove their own; a live process's (another run writing here now) and one of
+    another host or container (whose processes cannot be seen from here) are left alone."""
+    machine = _process_tag().split(".", 1)[0]
+    for p in out.glob(f"{PARTIAL_PREFIX}{machine}.*-*"):
+        pid = p.name[len(PARTIAL_PREFIX) + len(machine) + 1 :].split("-", 1)[0]
         if not (pid.isdigit() and p.is_dir() and not p.is_symlink()):
             continue
         try:
@@ -178,7 +194,7 @@ def staged_output(out: Path, keep_folder: bool = False, owned: tuple[str, ...] =
         if (out / MARKER).exists() and not (out / MARKER).is_file():
             raise PushRecoveryError(f"{str(out / MARKER)!r} is not a file: use another output folder")
         _remove_stale_partials(out)
-        tmp = Path(tempfile.mkdtemp(prefix=f"{PARTIAL_PREFIX}{os.getpid()}-", dir=out))
+        tmp = Path(tempfile.mkdtemp(prefix=f"{PARTIAL_PREFIX}{_process_tag()}-", dir=out))
     except OSError as exc:
         raise PushRecoveryError(f"output folder {str(out)!r} cannot be written: {exc.strerror or exc}") from None
     try:
