@@ -363,17 +363,24 @@ def test_from_a_wide_stance_the_trailing_foot_steps_in(character):
 @pytest.mark.parametrize("angle", [90.0, 0.0])
 def test_closing_step_brings_the_feet_back_under_the_body(character, angle):
     """With closing steps on (feet farther apart than closing_distance H after the
-    recovery), the trailing foot comes up beside the lead foot once the weight has been
-    shifted onto it, and the body comes to rest without a fall. (Off in the shipped set:
-    closing_distance = 0.6, see the README.) Without the after-step CoM driving
-    (a_hold = 0): with it the 0 deg side step's trailing foot is dragged in beside the
-    lead foot (a passive step, feet 0.21 m apart) and no closing step is needed."""
+    recovery), the feet end within that distance and the body comes to rest without a
+    fall. After the push from behind the trailing foot comes up beside the lead foot once
+    the weight has been shifted onto it (a closing step). After the side push the
+    trailing foot's step-in, quick since session 19, already brings it within 0.23 m of
+    the lead foot, and no closing step is needed (before, with the slower step-in, the
+    feet stayed wide and a closing step followed at 4.7 s). (Closing steps are off in the
+    shipped set: closing_distance = 0.6, see the README.) Without the after-step CoM
+    driving (a_hold = 0): with it the 0 deg side step's trailing foot is dragged in beside
+    the lead foot."""
     params = dataclasses.replace(default_params(), closing_distance=0.15, a_hold=0.0)
-    # 8 s: the closing step follows the rest after the recovery steps (at 0 deg: 4.7 s)
+    # 8 s: the closing step follows the rest after the recovery steps
     scen = Scenario(push=PushConfig(angle=angle, **HIGH), sim=SimConfig(duration=8.0), params=params)
     r = simulate(scen, character=character)
     s = r.summary
-    assert "closing" in s["step_kinds"]
+    if angle == 90.0:
+        assert "closing" in s["step_kinds"]
+    else:
+        assert s["step_kinds"] == ["side", "side"]  # a side step out, the step-in under the body
     assert s["outcome"] == "stepped" and s["time_to_rest_s"] is not None
     feet = r.recording.foot_pos[-1]
     assert np.hypot(*(feet[0, :2] - feet[1, :2])) < 0.15 * 1.70
@@ -492,6 +499,29 @@ def test_a_foot_dragged_before_any_step_does_not_leave_the_body_creeping():
     # body that has not stepped
     ex = rec.extras
     assert np.any((ex["step_ttbos_s"][:k] >= 99.0) & (ex["ttbos_s"][:k] < 99.0))
+    assert s["time_to_rest_s"] is not None
+    assert s["fall_time_s"] is None
+
+
+def test_a_step_in_after_a_side_step_is_quick_and_the_body_comes_to_rest():
+    """A trial's high side push (CRR1297A PH0_1, SC 1: 77 N, 0.895 s power sine from 0°,
+    1.70 m / 63.6 kg): the left leg side-steps, then the right (trailing) leg steps in
+    under the body while the CoM still moves left at about 0.5 m/s. A step-in takes eq. 7's
+    time at zero speed (a2), shorter than eq. 7 gives at the body's speed, and the body
+    comes to rest after the two steps. With eq. 7's time at its speed the step-in took
+    0.33 s, the CoM was carried out over the left foot's outer edge, and after a foot lift
+    at 2.25 s and a step at 3.6 s the body still moved at 0.4 m/s at the end of the run."""
+    from pushrecovery.stepping.foot_target import step_time
+
+    push = PushConfig(
+        force=77.3946097840273, duration=0.895, angle=0.0, profile="power-sine", exponent=1.764320065815353
+    )
+    r = simulate(Scenario(body=BodyConfig(1.70, 63.6), push=push, sim=trial_sim_config()))
+    s, p = r.summary, r.scenario.params
+    steps = s["steps"]
+    assert [st["foot"] for st in steps] == ["left", "right"]
+    step_in = steps[1]
+    assert step_in["touchdown_s"] - step_in["liftoff_s"] < step_time(p.a2, p.b2, 0.5)
     assert s["time_to_rest_s"] is not None
     assert s["fall_time_s"] is None
 

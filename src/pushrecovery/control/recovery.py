@@ -83,6 +83,8 @@ LATERAL_RATIO = 0.4
 #: pushes from behind under sensory noise sideways, and 3 of 10 noisy runs of 200 N for
 #: 0.4 s fell where none had
 RESTEP_LATERAL_RATIO = 0.5
+#: sideways CoM speed [m/s] toward the stance foot above which a step is a quick step-in
+STEP_IN_SPEED = 0.1
 #: CoM speed [m/s] under which the after-step hold point stops following the CoM
 HOLD_LATCH_SPEED = 0.2
 #: fore-aft clearance [foot lengths] between the sole centres where a swing path crosses
@@ -368,6 +370,14 @@ class RecoveryController(Controller):
                     com, vel, sole[stance], step_time(self.p.a2, self.p.b2, float(np.hypot(*vel[:2])))
                 ),
             )
+            if not crossover and self._steps_in(side, vel):
+                # Going beyond the paper: a step-in, the trailing leg stepping toward the
+                # stance foot while the CoM moves that way (from a wide stance, before the
+                # stance foot steps out again), is as quick as eq. 7 allows (its time at
+                # zero speed, a2): eq. 7's time grows with the speed, and a 0.4 s step-in
+                # let the body pass over the stance foot before the next step could start.
+                # (BENCHMARKS.md, "Session 19": 2 runs of validate never came to rest)
+                plan = dataclasses.replace(plan, duration=step_time(self.p.a2, self.p.b2, 0.0))
             if plan.duration < self.p.T_f:
                 if not must_step:
                     return False  # micro-step filter
@@ -385,6 +395,13 @@ class RecoveryController(Controller):
         self.n_steps += 1
         self.step_kinds.append("closing" if closing else ("crossover" if crossover else "side"))
         return True
+
+    def _steps_in(self, side: str, vel) -> bool:
+        """Whether a step of ``side`` is a step-in: the CoM moves mostly sideways, toward
+        the other (stance) foot's side, faster than STEP_IN_SPEED."""
+        fwd, right = heading_frame(self.yaw)
+        v_in = (-1.0 if side == "r" else 1.0) * float(vel[:2] @ right)  # toward the stance side
+        return v_in > LATERAL_RATIO * abs(float(vel[:2] @ fwd)) and v_in > STEP_IN_SPEED
 
     def _capture(self, com, v_body, stance_sole, t_remaining: float):
         """(XCoM predicted at touch-down, margin, weight) for :func:`plan_step`.
