@@ -152,33 +152,36 @@ def load_scenario(
     return scenario, objs["output"]
 
 
+def _profile_option(push: dict[str, Any], cli: Mapping[str, Any], where_file: str, key: str, profile: str):
+    """How ``push[key]`` was given (``--sample-rate 100``, or ``sample_rate = 100 in
+    [push] of FILE``) when the push's profile is a known one other than ``profile``, the
+    only one that uses it (the option would be ignored); else None (not given, the right
+    profile, or an unknown profile, which is PushConfig's error)."""
+    has = push.get("profile", PushConfig.profile)
+    if key not in push or has == profile or has not in PROFILES:
+        return None
+    v = push[key]
+    shown = f"{v:g}" if isinstance(v, int | float) and not isinstance(v, bool) else short_repr(v)
+    flag = "--" + key.replace("_", "-")
+    return f"{flag} {shown}" if cli.get(key) is not None else f"{key} = {shown} in [push]{where_file}"
+
+
 def _check_exponent(push: dict[str, Any], cli: Mapping[str, Any], where_file: str) -> None:
     """An exponent given (``--exponent``, or ``exponent`` in ``[push]``) with a profile
     other than power-sine would be ignored: an error, even at 2 (:class:`PushConfig`
     refuses it too; here the message says where it was given)."""
-    profile = push.get("profile", PushConfig.profile)
-    if "exponent" not in push or profile == "power-sine" or profile not in PROFILES:
-        return  # an unknown profile is PushConfig's error
-    v = push["exponent"]
-    shown = f"{v:g}" if isinstance(v, int | float) and not isinstance(v, bool) else short_repr(v)
-    what = f"--exponent {shown}" if cli.get("exponent") is not None else f"exponent = {shown} in [push]{where_file}"
-    raise exponent_error(what, profile)
+    what = _profile_option(push, cli, where_file, "exponent", "power-sine")
+    if what is not None:
+        raise exponent_error(what, push.get("profile", PushConfig.profile))
 
 
 def _check_sample_rate(push: dict[str, Any], cli: Mapping[str, Any], where_file: str) -> None:
     """A sample rate given (``--sample-rate``, or ``sample_rate`` in ``[push]``) with a
     profile other than ``file`` would be ignored: an error that says where it was given."""
-    profile = push.get("profile", PushConfig.profile)
-    if "sample_rate" not in push or profile == "file" or profile not in PROFILES:
-        return
-    v = push["sample_rate"]
-    shown = f"{v:g}" if isinstance(v, int | float) and not isinstance(v, bool) else short_repr(v)
-    what = (
-        f"--sample-rate {shown}"
-        if cli.get("sample_rate") is not None
-        else f"sample_rate = {shown} in [push]{where_file}"
-    )
-    raise PushRecoveryError(f"{what} is the rate of a force file: it needs profile 'file', not {profile!r}")
+    what = _profile_option(push, cli, where_file, "sample_rate", "file")
+    if what is not None:
+        profile = push.get("profile", PushConfig.profile)
+        raise PushRecoveryError(f"{what} is the rate of a force file: it needs profile 'file', not {profile!r}")
 
 
 @dataclass

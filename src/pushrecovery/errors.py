@@ -17,10 +17,14 @@ class PushRecoveryError(ValueError):
     """A user-facing error: bad input, bad file or bad configuration."""
 
 
+def _cut(text: str, limit: int) -> str:
+    """``text`` cut to ``limit`` characters, the last three ``...`` when cut."""
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 def short_repr(value, limit: int = 120) -> str:
     """``repr(value)`` on one line, cut to about ``limit`` characters (for messages)."""
-    r = " ".join(repr(value).split())
-    return r if len(r) <= limit else r[: limit - 3] + "..."
+    return _cut(" ".join(repr(value).split()), limit)
 
 
 _ABSENT = object()  # a key that one side of :func:`differences` lacks
@@ -43,10 +47,6 @@ def compact(value, limit: int = 60) -> str:
     if isinstance(value, dict):
         return _cut("{" + ", ".join(f"{k}: {compact(v, limit)}" for k, v in value.items()) + "}", limit)
     return short_repr(value, limit)
-
-
-def _cut(text: str, limit: int) -> str:
-    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def differences(old, new, limit: int = 2) -> str:
@@ -92,12 +92,14 @@ def check_real(name: str, value: float) -> float:
     return value
 
 
-def check_int(what: str, value, lo: int) -> int:
-    """``value`` as an int if it is an integer >= ``lo`` (a numpy integer too, not a bool);
-    else the one-line error "``what``: must be an integer >= ``lo``" (``what`` names the
-    value, e.g. ``f"seed = {seed!r}"``)."""
+def check_int(what: str, value, lo: int, hi: int | None = None) -> int:
+    """``value`` as an int if it is an integer >= ``lo`` (and <= ``hi``, if given; a numpy
+    integer too, not a bool); else the one-line error "``what``: must be an integer >=
+    ``lo``" (or "from ``lo`` to ``hi``"; ``what`` names the value, e.g. ``f"seed = {seed!r}"``)."""
     if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < lo:
-        raise PushRecoveryError(f"{what}: must be an integer >= {lo}")
+        raise PushRecoveryError(f"{what}: must be an integer {'>= ' + str(lo) if hi is None else f'from {lo} to {hi}'}")
+    if hi is not None and value > hi:
+        raise PushRecoveryError(f"{what}: must be an integer from {lo} to {hi}")
     return int(value)
 
 
@@ -133,6 +135,19 @@ def check_finite(name: str, value: float, allowed: str = "") -> float:
     return v
 
 
+def allowed_range(lo: float | None, hi: float | None, unit: str = "", lo_open: bool = False) -> str:
+    """What a range allows, for a message: "between 1.4 and 2.1 m", "greater than 0 N",
+    "at most 5 s" ("" for no bounds; an infinite ``hi`` is no upper bound)."""
+    if hi is not None and math.isinf(hi) and hi > 0:
+        hi = None
+    u = f" {unit}" if unit else ""
+    if lo is not None and hi is not None:
+        return f"greater than {lo:g} and at most {hi:g}{u}" if lo_open else f"between {lo:g} and {hi:g}{u}"
+    if lo is not None:
+        return f"{'greater than' if lo_open else 'at least'} {lo:g}{u}"
+    return f"at most {hi:g}{u}" if hi is not None else ""
+
+
 def check_range(
     name: str,
     value: float,
@@ -145,17 +160,8 @@ def check_range(
     """Check ``lo <= value <= hi`` (``lo < value`` when ``lo_open``) and return it as a
     float. A NaN, an infinity or a non-number is refused with the same allowed range in
     its message; an infinite ``hi`` is no upper bound."""
-    if hi is not None and math.isinf(hi) and hi > 0:
-        hi = None
     u = f" {unit}" if unit else ""
-    if lo is not None and hi is not None:
-        allowed = f"greater than {lo:g} and at most {hi:g}{u}" if lo_open else f"between {lo:g} and {hi:g}{u}"
-    elif lo is not None:
-        allowed = f"{'greater than' if lo_open else 'at least'} {lo:g}{u}"
-    elif hi is not None:
-        allowed = f"at most {hi:g}{u}"
-    else:
-        allowed = ""
+    allowed = allowed_range(lo, hi, unit, lo_open)
     v = check_finite(name, value, allowed)
     if (lo is not None and (v <= lo if lo_open else v < lo)) or (hi is not None and v > hi):
         raise PushRecoveryError(f"{name} = {value!r}{u} is out of range: must be {allowed}")

@@ -39,7 +39,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from pushrecovery.body import anthropometry as A
-from pushrecovery.errors import PushRecoveryError, check_int, short_repr
+from pushrecovery.errors import PushRecoveryError, allowed_range, check_int, short_repr
 
 if TYPE_CHECKING:
     from pushrecovery.data.series import SeriesTarget
@@ -210,12 +210,7 @@ def _choice(cells: dict[str, str], col: str, allowed: tuple[float, ...]) -> floa
 def _in_range(cells: dict[str, str], col: str, lo: float, hi: float, unit: str, lo_open: bool = False) -> float:
     v = _number(cells, col)
     if (v <= lo if lo_open else v < lo) or v > hi:
-        first = f"greater than {lo:g}" if lo_open else f"at least {lo:g}"
-        if math.isinf(hi):
-            allowed = first
-        else:
-            allowed = f"greater than {lo:g} and at most {hi:g}" if lo_open else f"between {lo:g} and {hi:g}"
-        raise _RowError(f"column {col!r}: {v:g} {unit} is out of range: must be {allowed} {unit}")
+        raise _RowError(f"column {col!r}: {v:g} {unit} is out of range: must be {allowed_range(lo, hi, unit, lo_open)}")
     return v
 
 

@@ -152,12 +152,13 @@ def _process_tag(pid: int | None = None) -> str:
     return f"{machine}.{os.getpid() if pid is None else pid}"
 
 
-def _remove_stale_partials(out: Path) -> None:
+def _remove_stale_partials(out: Path, tag: str) -> None:
     """Remove the temporary folders that a run killed outright (SIGKILL, a power cut)
     left in ``out``: those of this machine whose process no longer exists. Ctrl-C and
     SIGTERM remove their own; a live process's (another run writing here now) and one of
-    another host or container (whose processes cannot be seen from here) are left alone."""
-    machine = _process_tag().split(".", 1)[0]
+    another host or container (whose processes cannot be seen from here) are left alone.
+    ``tag``: this process's :func:`_process_tag`."""
+    machine = tag.split(".", 1)[0]
     for p in out.glob(f"{PARTIAL_PREFIX}{machine}.*-*"):
         pid = p.name[len(PARTIAL_PREFIX) + len(machine) + 1 :].split("-", 1)[0]
         if not (pid.isdigit() and p.is_dir() and not p.is_symlink()):
@@ -193,8 +194,9 @@ def staged_output(out: Path, keep_folder: bool = False, owned: tuple[str, ...] =
         earlier = _earlier_outputs(out, owned)
         if (out / MARKER).exists() and not (out / MARKER).is_file():
             raise PushRecoveryError(f"{str(out / MARKER)!r} is not a file: use another output folder")
-        _remove_stale_partials(out)
-        tmp = Path(tempfile.mkdtemp(prefix=f"{PARTIAL_PREFIX}{_process_tag()}-", dir=out))
+        tag = _process_tag()
+        _remove_stale_partials(out, tag)
+        tmp = Path(tempfile.mkdtemp(prefix=f"{PARTIAL_PREFIX}{tag}-", dir=out))
     except OSError as exc:
         raise PushRecoveryError(f"output folder {str(out)!r} cannot be written: {exc.strerror or exc}") from None
     try:

@@ -67,9 +67,7 @@ class Variability:
 
     def __post_init__(self) -> None:
         # a numpy integer is stored as an int
-        object.__setattr__(self, "seed", check_int(f"variability seed = {self.seed!r}", self.seed, 0))
-        if self.seed > MAX_SEED:
-            raise PushRecoveryError(f"variability seed = {self.seed}: must be an integer from 0 to {MAX_SEED}")
+        object.__setattr__(self, "seed", check_int(f"variability seed = {self.seed!r}", self.seed, 0, MAX_SEED))
         for name in ("velocity_noise", "position_noise", "torque_noise", "noise_time"):
             check_real(f"variability {name}", getattr(self, name))
         check_range("velocity noise", self.velocity_noise, 0.0, 1.0, unit="m/s")
