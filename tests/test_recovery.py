@@ -414,6 +414,23 @@ def test_no_velocity_compensation_before_the_first_step_lets_the_body_yield(char
     assert free.summary["outcome"] in ("stood", "stepped")  # no fall
 
 
+def test_without_velocity_compensation_in_the_swing_the_body_steps_on_farther(character):
+    """``vel_comp_in_swing`` scales eq. 11's velocity compensation through the stance leg
+    while the other swings: at 1 it is the paper's controller, bit for bit; at 0 the body
+    keeps its speed into the step, and after the median high push from behind it ends
+    farther from where it stood, at rest, without a fall."""
+    base = default_params()
+    ref = _run(90.0, HIGH, character, params=base)
+    same = _run(90.0, HIGH, character, params=dataclasses.replace(base, vel_comp_in_swing=1.0))
+    assert np.array_equal(same.recording.com, ref.recording.com)
+    free = _run(90.0, HIGH, character, params=dataclasses.replace(base, vel_comp_in_swing=0.0))
+    # the same decision: the swing's braking starts only once the first foot is up
+    assert free.summary["first_step_onset_s"] == ref.summary["first_step_onset_s"]
+    assert free.summary["peak_com_speed_m_s"] > 1.05 * ref.summary["peak_com_speed_m_s"]
+    assert free.summary["final_com_displacement_m"] > 1.5 * ref.summary["final_com_displacement_m"]
+    assert free.summary["outcome"] == "stepped" and free.summary["time_to_rest_s"] is not None
+
+
 def test_a_step_delay_lifts_the_foot_that_long_after_the_decision(character):
     """``step_delay`` puts a reaction time between the step decision (TtBoS below T) and
     the lift-off of a step from standing: after the high median push from behind, the

@@ -204,6 +204,7 @@ class RecoveryController(Controller):
         self._jcom = np.empty((3, m.nv))
         self.weight = M * 9.81
         self.k_vel = params.a_VEL * M / 70.0
+        self.k_vel_swing = self.k_vel * params.vel_comp_in_swing  # eq. 11 while a leg swings
         self.k_com = params.a_CoM * M / 70.0
         self.k_hold = params.a_hold * M / 70.0
         mu = stickiness_friction(params.S, character.body.friction)
@@ -633,7 +634,10 @@ class RecoveryController(Controller):
             tau[idx] += gc.hinge_torques(d)
             tau[self.leg_idx[st][:3]] += self._hip_reaction(d, sw, st)
             v_body = self._body_velocity(d, vel, sw)
-            f = np.array([*(self.k_com * (mid - com[:2]) - self.k_vel * v_body), 0.0])
+            # eq. 12's CoM driving and eq. 11's velocity compensation, the latter scaled by
+            # vel_comp_in_swing (1: the paper's; at 0 the body keeps its speed into the
+            # step, BENCHMARKS.md "Session 21")
+            f = np.array([*(self.k_com * (mid - com[:2]) - self.k_vel_swing * v_body), 0.0])
             jac = self.chain[st].jacobian(d)
             t_leg, t_tr = self.chain[st].torques(d, f, jac=jac)
             t_w, _ = self.chain[st].torques(d, np.array([0.0, 0.0, self.weight]), trunk=False, jac=jac)
