@@ -416,13 +416,12 @@ def test_no_velocity_compensation_before_the_first_step_lets_the_body_yield(char
 
 def test_without_velocity_compensation_in_the_swing_the_body_steps_on_farther(character):
     """``vel_comp_in_swing`` scales eq. 11's velocity compensation through the stance leg
-    while the other swings: at 1 it is the paper's controller, bit for bit; at 0 the body
-    keeps its speed into the step, and after the median high push from behind it ends
-    farther from where it stood, at rest, without a fall."""
+    while the other swings (1, the shipped value, is the paper's controller): at 0 the
+    body keeps its speed into the step, and after the median high push from behind it
+    ends farther from where it stood, at rest, without a fall."""
     base = default_params()
+    assert base.vel_comp_in_swing == 1.0
     ref = _run(90.0, HIGH, character, params=base)
-    same = _run(90.0, HIGH, character, params=dataclasses.replace(base, vel_comp_in_swing=1.0))
-    assert np.array_equal(same.recording.com, ref.recording.com)
     free = _run(90.0, HIGH, character, params=dataclasses.replace(base, vel_comp_in_swing=0.0))
     # the same decision: the swing's braking starts only once the first foot is up
     assert free.summary["first_step_onset_s"] == ref.summary["first_step_onset_s"]
