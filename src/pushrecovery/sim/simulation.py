@@ -274,11 +274,12 @@ class Simulation:
                     break
             elif rest_needed is not None:
                 rest_since = None
-            if k < n_ticks and n_sub > 1 and not tick_means:
+            rest_of_tick = k < n_ticks and n_sub > 1  # physics steps left in this tick
+            if rest_of_tick and not tick_means:
                 # the rest of the tick's physics steps, the first step's values recorded
                 # (a reset by MuJoCo in them is seen at the next tick)
                 mujoco.mj_step(m, d, nstep=n_sub - 1)
-            elif k < n_ticks and n_sub > 1:
+            elif rest_of_tick:
                 # the rest of the tick's physics steps, with the torques and the ground
                 # reaction forces recorded as their means over all of them: the position
                 # actuators' torque changes from step to step and a foot's impact lasts a
