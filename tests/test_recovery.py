@@ -430,6 +430,25 @@ def test_without_velocity_compensation_in_the_swing_the_body_steps_on_farther(ch
     assert free.summary["outcome"] == "stepped" and free.summary["time_to_rest_s"] is not None
 
 
+def test_without_velocity_compensation_in_the_first_swing_only_the_body_steps_on_farther(character):
+    """``vel_comp_in_first_swing`` scales eq. 11 in the swing of the first step only (1,
+    the shipped value, is the paper's controller): at 0 the runs are the same until the
+    first foot lifts, and after the median high push from behind the body ends farther
+    from where it stood, at rest, without a fall, the later swings braking as before."""
+    base = default_params()
+    assert base.vel_comp_in_first_swing == 1.0
+    ref = _run(90.0, HIGH, character, params=base)
+    free = _run(90.0, HIGH, character, params=dataclasses.replace(base, vel_comp_in_first_swing=0.0))
+    k = int(np.argmax(ref.recording.state != STANDING))  # the first tick of the first swing
+    assert k > 0 and free.recording.state[k] == ref.recording.state[k]
+    # the same state up to the tick whose command starts the swing
+    assert np.array_equal(free.recording.com[: k + 1], ref.recording.com[: k + 1])
+    assert not np.array_equal(free.recording.com, ref.recording.com)
+    assert free.summary["peak_com_speed_m_s"] > 1.05 * ref.summary["peak_com_speed_m_s"]
+    assert free.summary["final_com_displacement_m"] > 1.5 * ref.summary["final_com_displacement_m"]
+    assert free.summary["outcome"] == "stepped" and free.summary["time_to_rest_s"] is not None
+
+
 def test_a_step_delay_lifts_the_foot_that_long_after_the_decision(character):
     """``step_delay`` puts a reaction time between the step decision (TtBoS below T) and
     the lift-off of a step from standing: after the high median push from behind, the

@@ -70,6 +70,7 @@ class ModelParams:
     step_delay: float = 0.0
     vel_comp_before_step: float = 1.0
     vel_comp_in_swing: float = 1.0
+    vel_comp_in_first_swing: float = 1.0
     kp_waist: float = 700.0
     kd_waist: float = 80.0
     kp_hip: float = 700.0
@@ -203,6 +204,12 @@ BOUNDS: dict[str, Bound] = {
         1.0,
         "-",
         "velocity compensation (eq. 11) through the stance leg while the other swings, a fraction of a_VEL (ours; 1: the paper's)",
+    ),
+    "vel_comp_in_first_swing": Bound(
+        0.0,
+        1.0,
+        "-",
+        "the same in the swing of the first step only, a further factor on vel_comp_in_swing (ours; 1: the paper's)",
     ),
     **_gain_bounds(),
 }

@@ -205,6 +205,7 @@ class RecoveryController(Controller):
         self.weight = M * 9.81
         self.k_vel = params.a_VEL * M / 70.0
         self.k_vel_swing = self.k_vel * params.vel_comp_in_swing  # eq. 11 while a leg swings
+        self.k_vel_first_swing = self.k_vel_swing * params.vel_comp_in_first_swing  # ... the first step's
         self.k_com = params.a_CoM * M / 70.0
         self.k_hold = params.a_hold * M / 70.0
         mu = stickiness_friction(params.S, character.body.friction)
@@ -636,8 +637,10 @@ class RecoveryController(Controller):
             v_body = self._body_velocity(d, vel, sw)
             # eq. 12's CoM driving and eq. 11's velocity compensation, the latter scaled by
             # vel_comp_in_swing (1: the paper's; at 0 the body keeps its speed into the
-            # step, BENCHMARKS.md "Session 21")
-            f = np.array([*(self.k_com * (mid - com[:2]) - self.k_vel_swing * v_body), 0.0])
+            # step, BENCHMARKS.md "Session 21") and, in the first step's swing, also by
+            # vel_comp_in_first_swing ("Session 22")
+            k_vel = self.k_vel_first_swing if self.n_steps == 1 else self.k_vel_swing
+            f = np.array([*(self.k_com * (mid - com[:2]) - k_vel * v_body), 0.0])
             jac = self.chain[st].jacobian(d)
             t_leg, t_tr = self.chain[st].torques(d, f, jac=jac)
             t_w, _ = self.chain[st].torques(d, np.array([0.0, 0.0, self.weight]), trunk=False, jac=jac)
