@@ -434,7 +434,7 @@ def test_without_velocity_compensation_in_the_first_swing_only_the_body_steps_on
     """``vel_comp_in_first_swing`` scales eq. 11 in the swing of the first step only (1,
     the shipped value, is the paper's controller): at 0 the runs are the same until the
     first foot lifts, and after the median high push from behind the body ends farther
-    from where it stood, at rest, without a fall, the later swings braking as before."""
+    from where it stood, at rest, without a fall."""
     base = default_params()
     assert base.vel_comp_in_first_swing == 1.0
     ref = _run(90.0, HIGH, character, params=base)

@@ -639,8 +639,8 @@ class RecoveryController(Controller):
             # vel_comp_in_swing (1: the paper's; at 0 the body keeps its speed into the
             # step, BENCHMARKS.md "Session 21") and, in the first step's swing, also by
             # vel_comp_in_first_swing ("Session 22")
-            k_vel = self.k_vel_first_swing if self.n_steps == 1 else self.k_vel_swing
-            f = np.array([*(self.k_com * (mid - com[:2]) - k_vel * v_body), 0.0])
+            kv = self.k_vel_first_swing if self.n_steps == 1 else self.k_vel_swing
+            f = np.array([*(self.k_com * (mid - com[:2]) - kv * v_body), 0.0])
             jac = self.chain[st].jacobian(d)
             t_leg, t_tr = self.chain[st].torques(d, f, jac=jac)
             t_w, _ = self.chain[st].torques(d, np.array([0.0, 0.0, self.weight]), trunk=False, jac=jac)
