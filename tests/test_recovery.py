@@ -75,15 +75,27 @@ def test_lateral_step_kind_follows_the_lateral_speed(character, angle, loaded):
         assert states[np.argmax(states != STANDING)] == leg
 
 
-@pytest.mark.parametrize("angle", [90.0, 45.0])
-def test_step_kinds_name_the_controller_s_own_swings(character, angle):
+#: a trial's high side push (CRR1297A PH0_1, SC 1: 77 N, 0.895 s power sine from 0 deg) and
+#: its subject's body
+TRIAL_SIDE_PUSH = PushConfig(
+    force=77.3946097840273, duration=0.895, angle=0.0, profile="power-sine", exponent=1.764320065815353
+)
+TRIAL_SIDE_BODY = BodyConfig(1.70, 63.6)
+
+
+@pytest.mark.parametrize("case", ["trial side push", "45 deg"])
+def test_step_kinds_name_the_controller_s_own_swings(character, case):
     """A detected step is labelled side / crossover / closing only if the controller swung
     that foot while it was in the air (from 0.05 s before its lift-off to its touch-down);
-    else it is "passive". After the high median push from behind the trailing foot lifts
-    for a moment after the touch-down with no step planned (it was labelled as the other
-    foot's step before); at 45 deg the second foot lifts 0.05 s before the controller starts
-    its step, which is still that step."""
-    r = _run(angle, HIGH, character)
+    else it is "passive". After the trial's side push the trailing foot is dragged 3 cm
+    just before the controller lifts it for the step-in (until session 23 the same was
+    seen after the high median push from behind, the trailing foot lifting for a moment
+    after the touch-down); at 45 deg the second foot lifts 0.05 s before the controller
+    starts its step, which is still that step."""
+    if case == "45 deg":
+        r = _run(45.0, HIGH, character)
+    else:
+        r = simulate(Scenario(body=TRIAL_SIDE_BODY, push=TRIAL_SIDE_PUSH, sim=trial_sim_config()))
     rec = r.recording
     swung_by_controller = []
     for st in r.summary["steps"]:
@@ -93,10 +105,10 @@ def test_step_kinds_name_the_controller_s_own_swings(character, angle):
         swung_by_controller.append(swung)
         assert (st["kind"] != "passive") == swung, st
     assert any(swung_by_controller)
-    if angle == 90.0:
-        assert not all(swung_by_controller)  # the trailing foot's unplanned lift
-    else:
+    if case == "45 deg":
         assert r.summary["step_kinds"][:2] == ["side", "side"]
+    else:
+        assert not all(swung_by_controller)  # the trailing foot's drag, no step planned
 
 
 def test_push_far_beyond_the_human_range_is_a_detected_fall(character):
@@ -239,14 +251,12 @@ def test_high_pushes_from_behind_are_recovered(character, force):
 
 _SHORT_OF_PEOPLE = pytest.mark.xfail(
     strict=True,
-    reason="measured short of the human range: the defaults end 0.22 / 0.24 m from where they "
-    "stood after 90 / 100 N, a 0.30 m step each (people who stepped: 0.31-1.17 m); see the issue notes",
+    reason="measured short of the human range: the defaults end 0.25 m from where they stood after "
+    "90 N, one 0.34 m step (people who stepped: 0.31-1.17 m); see the issue notes",
 )
 
 
-@pytest.mark.parametrize(
-    "force", [pytest.param(90.0, marks=_SHORT_OF_PEOPLE), pytest.param(100.0, marks=_SHORT_OF_PEOPLE), 120.0]
-)
+@pytest.mark.parametrize("force", [pytest.param(90.0, marks=_SHORT_OF_PEOPLE), 100.0, 120.0])
 def test_high_pushes_from_behind_end_as_far_as_people_do(character, force):
     """After a high-intensity push from behind the character ends as far from where it
     stood as the people who stepped did (5th-95th percentile)."""
@@ -288,22 +298,28 @@ def _peak_speed_after(r, t0: float) -> float:
     return float(v[rec.time >= t0].max())
 
 
-def test_after_a_step_the_body_stays_at_rest(character):
-    """After the high push from behind (one step, feet staggered) the CoM stays still
-    from 3 s to 8 s. Without the after-step CoM driving (a_hold = 0) the same body creeps
-    off its hold point for seconds and steps again late: the mechanism, not luck, holds
-    it."""
+@pytest.mark.parametrize("angle", [90.0, 0.0])
+def test_after_a_step_the_body_stays_at_rest(character, angle):
+    """After the high push from behind (three steps, feet staggered) or from the side (two)
+    the CoM stays still from 1.5 s after the last touch-down to 8 s. Without the after-step
+    CoM driving (a_hold = 0) the body pushed from the side creeps off its hold point for
+    seconds and steps again late: the mechanism, not luck, holds it. (From behind it now
+    rests without it too: until session 23 it crept there as well, a stance foot that had
+    pivoted under the swing being twisted back to its old heading.)"""
 
     def run(params):
-        sc = Scenario(push=PushConfig(angle=90.0, **HIGH), sim=SimConfig(duration=8.0), params=params)
+        sc = Scenario(push=PushConfig(angle=angle, **HIGH), sim=SimConfig(duration=8.0), params=params)
         return simulate(sc, character=character)
 
     held = run(default_params())
     assert held.summary["outcome"] == "stepped"
-    assert _peak_speed_after(held, 3.0) < 0.05  # the rest speed
-    free = run(dataclasses.replace(default_params(), a_hold=0.0))
-    assert free.summary["outcome"] != "fell"
-    assert _peak_speed_after(free, 3.0) > 0.05
+    t_rest = held.summary["steps"][-1]["touchdown_s"] + 1.5
+    assert _peak_speed_after(held, t_rest) < 0.05  # the rest speed
+    if angle == 0.0:
+        free = run(dataclasses.replace(default_params(), a_hold=0.0))
+        assert free.summary["outcome"] != "fell"
+        assert free.summary["n_steps"] > held.summary["n_steps"]
+        assert _peak_speed_after(free, t_rest) > 0.05
 
 
 @pytest.mark.parametrize("height,mass", [(1.55, 50.0), (1.55, 100.0), (1.95, 50.0), (1.95, 100.0)])
@@ -360,25 +376,25 @@ def test_from_a_wide_stance_the_trailing_foot_steps_in(character):
     assert ctl._choose(4 * v, fz, crossed, np.array([0.15, 0.05, 0.9])) == ("r", False)
 
 
-@pytest.mark.parametrize("angle", [90.0, 0.0])
-def test_closing_step_brings_the_feet_back_under_the_body(character, angle):
+@pytest.mark.parametrize("angle,force", [(90.0, 90.0), (0.0, HIGH["force"])])
+def test_closing_step_brings_the_feet_back_under_the_body(character, angle, force):
     """With closing steps on (feet farther apart than closing_distance H after the
     recovery), the feet end within that distance and the body comes to rest without a
-    fall. After the push from behind the trailing foot comes up beside the lead foot once
-    the weight has been shifted onto it (a closing step). After the side push the
-    trailing foot's step-in, quick since session 19, already brings it within 0.23 m of
-    the lead foot, and no closing step is needed (before, with the slower step-in, the
-    feet stayed wide and a closing step followed at 4.7 s). (Closing steps are off in the
-    shipped set: closing_distance = 0.6, see the README.) Without the after-step CoM
-    driving (a_hold = 0): with it the 0 deg side step's trailing foot is dragged in beside
-    the lead foot."""
-    params = dataclasses.replace(default_params(), closing_distance=0.15, a_hold=0.0)
+    fall. After a 90 N push from behind (one step, the feet staggered) the trailing foot
+    comes up beside the lead foot once the weight has been shifted onto it (a closing
+    step). After the high side push the trailing foot's step-in, quick since session 19,
+    already brings it within about 0.2 m of the lead foot, and no closing step is needed.
+    (Closing steps are off in the shipped set: closing_distance = 0.6, see the README.
+    Until session 23 the test took the median high push from behind and a_hold = 0; with
+    the shipped set of session 23 that push ends in three steps with the feet 0.2 m apart,
+    which needs no closing step.)"""
+    params = dataclasses.replace(default_params(), closing_distance=0.15)
     # 8 s: the closing step follows the rest after the recovery steps
-    scen = Scenario(push=PushConfig(angle=angle, **HIGH), sim=SimConfig(duration=8.0), params=params)
-    r = simulate(scen, character=character)
+    push = PushConfig(angle=angle, force=force, duration=HIGH["duration"])
+    r = simulate(Scenario(push=push, sim=SimConfig(duration=8.0), params=params), character=character)
     s = r.summary
     if angle == 90.0:
-        assert "closing" in s["step_kinds"]
+        assert s["step_kinds"][-1] == "closing"
     else:
         assert s["step_kinds"] == ["side", "side"]  # a side step out, the step-in under the body
     assert s["outcome"] == "stepped" and s["time_to_rest_s"] is not None
@@ -416,13 +432,15 @@ def test_no_velocity_compensation_before_the_first_step_lets_the_body_yield(char
 
 def test_without_velocity_compensation_in_the_swing_the_body_steps_on_farther(character):
     """``vel_comp_in_swing`` scales eq. 11's velocity compensation through the stance leg
-    while the other swings (1, the shipped value, is the paper's controller): at 0 the
-    body keeps its speed into the step, and after the median high push from behind it
-    ends farther from where it stood, at rest, without a fall."""
+    while the other swings (1, the shipped value, is the paper's controller; the shipped
+    set drops it in the first step's swing only, see the next test): at 0 the body keeps
+    its speed into every step, and after the median high push from behind it ends farther
+    from where it stood than the paper's controller, at rest, without a fall."""
     base = default_params()
     assert base.vel_comp_in_swing == 1.0
-    ref = _run(90.0, HIGH, character, params=base)
-    free = _run(90.0, HIGH, character, params=dataclasses.replace(base, vel_comp_in_swing=0.0))
+    paper = dataclasses.replace(base, vel_comp_in_first_swing=1.0)
+    ref = _run(90.0, HIGH, character, params=paper)
+    free = _run(90.0, HIGH, character, params=dataclasses.replace(paper, vel_comp_in_swing=0.0))
     # the same decision: the swing's braking starts only once the first foot is up
     assert free.summary["first_step_onset_s"] == ref.summary["first_step_onset_s"]
     assert free.summary["peak_com_speed_m_s"] > 1.05 * ref.summary["peak_com_speed_m_s"]
@@ -431,14 +449,14 @@ def test_without_velocity_compensation_in_the_swing_the_body_steps_on_farther(ch
 
 
 def test_without_velocity_compensation_in_the_first_swing_only_the_body_steps_on_farther(character):
-    """``vel_comp_in_first_swing`` scales eq. 11 in the swing of the first step only (1,
-    the shipped value, is the paper's controller): at 0 the runs are the same until the
-    first foot lifts, and after the median high push from behind the body ends farther
-    from where it stood, at rest, without a fall."""
+    """``vel_comp_in_first_swing`` scales eq. 11 in the swing of the first step only (1 is
+    the paper's controller; the shipped set has 0 since session 23): against the paper's,
+    the runs are the same until the first foot lifts, and after the median high push
+    from behind the body ends farther from where it stood, at rest, without a fall."""
     base = default_params()
-    assert base.vel_comp_in_first_swing == 1.0
-    ref = _run(90.0, HIGH, character, params=base)
-    free = _run(90.0, HIGH, character, params=dataclasses.replace(base, vel_comp_in_first_swing=0.0))
+    assert base.vel_comp_in_first_swing == 0.0
+    ref = _run(90.0, HIGH, character, params=dataclasses.replace(base, vel_comp_in_first_swing=1.0))
+    free = _run(90.0, HIGH, character, params=base)
     k = int(np.argmax(ref.recording.state != STANDING))  # the first tick of the first swing
     assert k > 0 and free.recording.state[k] == ref.recording.state[k]
     # the same state up to the tick whose command starts the swing
@@ -545,15 +563,14 @@ def test_a_step_in_after_a_side_step_is_quick_and_the_body_comes_to_rest():
     time at zero speed (a2), shorter than eq. 7 gives at the body's speed, and the body
     comes to rest after the two steps. With eq. 7's time at its speed the step-in took
     0.33 s, the CoM was carried out over the left foot's outer edge, and after a foot lift
-    at 2.25 s and a step at 3.6 s the body still moved at 0.4 m/s at the end of the run."""
+    at 2.25 s and a step at 3.6 s the body still moved at 0.4 m/s at the end of the run.
+    (Since session 23 the trailing foot is dragged 3 cm just before it lifts for the
+    step-in, a passive step in the summary; the planned steps are the same two.)"""
     from pushrecovery.stepping.foot_target import step_time
 
-    push = PushConfig(
-        force=77.3946097840273, duration=0.895, angle=0.0, profile="power-sine", exponent=1.764320065815353
-    )
-    r = simulate(Scenario(body=BodyConfig(1.70, 63.6), push=push, sim=trial_sim_config()))
+    r = simulate(Scenario(body=TRIAL_SIDE_BODY, push=TRIAL_SIDE_PUSH, sim=trial_sim_config()))
     s, p = r.summary, r.scenario.params
-    steps = s["steps"]
+    steps = [st for st in s["steps"] if st["kind"] != "passive"]
     assert [st["foot"] for st in steps] == ["left", "right"]
     step_in = steps[1]
     assert step_in["touchdown_s"] - step_in["liftoff_s"] < step_time(p.a2, p.b2, 0.5)

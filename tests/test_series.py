@@ -115,7 +115,9 @@ def test_the_term_is_zero_at_the_parameters_that_made_the_series_and_grows_away_
     o = simulate_task((measured, known, trial_sim_config()))
     # the control tick (5 ms) bounds the onset instant found from the recording
     assert o["velocity_rms"] < 0.02 and o["step_onset_error"] < 0.006
-    other = dataclasses.replace(known, a_VEL=0.3 * known.a_VEL)
+    # doubled velocity compensation (0.3 times it, this test's perturbation until session
+    # 23, changes the series by 2.4 cm/s rms only since the first swing has none of it)
+    other = dataclasses.replace(known, a_VEL=2.0 * known.a_VEL)
     o2 = simulate_task((measured, other, trial_sim_config()))
     assert o2["velocity_rms"] > 5 * max(o["velocity_rms"], 0.005)
 

@@ -519,11 +519,17 @@ class RecoveryController(Controller):
             self.traj = None
             self.plan = None
         if (tr.start or tr.stop) and prev not in (STANDING, FALLEN):
-            # the swing foot has landed: it is planted at its heading, and the body takes
-            # the feet's mean heading
-            landed = self.last_swing
-            self.planted_yaw[landed] = self._foot_yaw(d, landed)
-            self.planted_xy[landed] = d.xpos[self.foot_body[landed]][:2].copy()
+            # The swing foot has landed: both feet are planted where they are, at their
+            # headings, and the body takes the feet's mean heading. The stance foot too
+            # (going beyond the paper; until session 22 only the landed foot): under the
+            # swing it may have pivoted (13 deg in GEC0801A PH90_2) or slid, and the
+            # legs' IK, holding its old pose, then twisted it back against the floor in
+            # the double stance (its ankle rotation at its torque limit for seconds) and
+            # the body crept off its hold point and stepped again (BENCHMARKS.md,
+            # "Session 23"). Under a swing the stance foot's planted point still holds.
+            for s in SIDES:
+                self.planted_yaw[s] = self._foot_yaw(d, s)
+                self.planted_xy[s] = d.xpos[self.foot_body[s]][:2].copy()
             self.yaw = 0.5 * (self.planted_yaw["r"] + self.planted_yaw["l"])
         if self.sm.state != STANDING:
             self._shift = None  # a new step interrupts a weight shift
