@@ -322,6 +322,36 @@ def test_after_a_step_the_body_stays_at_rest(character, angle):
         assert _peak_speed_after(free, t_rest) > 0.05
 
 
+def test_a_stance_foot_that_pivoted_under_the_swing_is_planted_where_it_turned():
+    """A trial's high push from behind (GEC0801A PH90_2: 97 N, 0.79 s power sine, 1.58 m /
+    48.3 kg): under the second step's swing the right (stance) foot pivots about 14 deg.
+    At the touch-down it is planted at that heading, so in the double stance its leg holds
+    it there (its ankle rotation far from its torque limit, 0.02 m g H) and the body comes
+    to rest after the two steps. Until session 23 the leg held the heading the foot had
+    landed with and twisted the foot back on the floor, the ankle rotation at its limit for
+    seconds (7 deg back with this test's parameters on session 22's code); with a_hold 300
+    the body then crept off its hold point and stepped again at 4.8 s."""
+    from pushrecovery.body.joints import DOFS
+
+    push = PushConfig(
+        force=97.38345554968538, duration=0.79, angle=90.0, profile="power-sine", exponent=2.811890449495489
+    )
+    body = BodyConfig(1.58, 48.3)
+    r = simulate(Scenario(body=body, push=push, sim=trial_sim_config()))
+    s, rec = r.summary, r.recording
+    assert [st["foot"] for st in s["steps"]] == ["right", "left"]
+    touchdown = s["steps"][-1]["touchdown_s"]
+    k = int(np.searchsorted(rec.time, touchdown))
+    turned = np.degrees(rec.foot_yaw[k, 0])  # the right foot, the stance foot of that swing
+    assert abs(turned) > 8.0
+    after = np.degrees(rec.foot_yaw[k:, 0])
+    assert np.max(np.abs(after - turned)) < 2.0  # not twisted back
+    rot = [i for i, d in enumerate(DOFS) if d.joint.startswith("ankle")][2::3]  # ankle rotation, r and l
+    limit = 0.02 * body.mass * 9.81 * body.height
+    assert np.max(np.abs(rec.torque[k + 60 :, rot])) < 0.5 * limit  # from 0.3 s after the touch-down
+    assert s["time_to_rest_s"] is not None and s["fall_time_s"] is None
+
+
 @pytest.mark.parametrize("height,mass", [(1.55, 50.0), (1.55, 100.0), (1.95, 50.0), (1.95, 100.0)])
 def test_high_push_from_behind_recovered_across_body_sizes(height, mass):
     r = simulate(
