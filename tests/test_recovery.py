@@ -331,7 +331,8 @@ def test_a_stance_foot_that_pivoted_under_the_swing_is_planted_where_it_turned()
     landed with and twisted the foot back on the floor, the ankle rotation at its limit for
     seconds (7 deg back with this test's parameters on session 22's code); with a_hold 300
     the body then crept off its hold point and stepped again at 4.8 s."""
-    from pushrecovery.body.joints import DOFS
+    from pushrecovery.body.joints import DOF_NAMES, DOFS
+    from pushrecovery.body.model import G
 
     push = PushConfig(
         force=97.38345554968538, duration=0.79, angle=90.0, profile="power-sine", exponent=2.811890449495489
@@ -346,9 +347,10 @@ def test_a_stance_foot_that_pivoted_under_the_swing_is_planted_where_it_turned()
     assert abs(turned) > 8.0
     after = np.degrees(rec.foot_yaw[k:, 0])
     assert np.max(np.abs(after - turned)) < 2.0  # not twisted back
-    rot = [i for i, d in enumerate(DOFS) if d.joint.startswith("ankle")][2::3]  # ankle rotation, r and l
-    limit = 0.02 * body.mass * 9.81 * body.height
-    assert np.max(np.abs(rec.torque[k + 60 :, rot])) < 0.5 * limit  # from 0.3 s after the touch-down
+    rot = [DOF_NAMES.index(f"ankle_{side}_rot") for side in ("r", "l")]
+    limit = max(map(abs, DOFS[rot[0]].torque)) * body.mass * G * body.height  # the model's, m g H fraction
+    k_late = int(np.searchsorted(rec.time, touchdown + 0.3))
+    assert np.max(np.abs(rec.torque[k_late:, rot])) < 0.5 * limit
     assert s["time_to_rest_s"] is not None and s["fall_time_s"] is None
 
 
