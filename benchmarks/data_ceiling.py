@@ -14,7 +14,12 @@ held-out validation):
   log dv, log(peak / mass) and duration;
 * final CoM displacement of the people who stepped: least squares on dv, peak / mass,
   duration and the direction, leave-subject-out (MAE and correlation), and the same
-  with the *measured* peak CoM speed added (an oracle no simulation has).
+  with the *measured* peak CoM speed added (an oracle no simulation has);
+* the same displacement MAE scored as ``validate`` scores the simulator, over every
+  person who stepped, by a predictor that must also decide the step (the dv rule, its
+  threshold also scaled by 0.8 and 0.6 to step more readily): a trial it answers without
+  a step gets the mean displacement of trials without one, as a body that stands ends
+  near where it stood.
 
 With ``--held-out``, the predictors are also fitted on the other subjects and scored on
 the named ones (the calibration's held-out split), for comparison with
@@ -151,6 +156,58 @@ def main() -> None:
                 f"    fitted on the others, on the held-out subjects ({h.sum()} stepped trials): "
                 f"MAE {np.mean(np.abs(ph - d[h])):.3f} m, r {np.corrcoef(ph, d[h])[0, 1]:.3f}"
             )
+    _decide_and_place(trials, y, dv, ang, subj, angles, held)
+
+
+def _decide_and_place(trials, y, dv, ang, subj, angles, held) -> None:
+    """The displacement MAE as ``validate`` scores it, for a predictor that must also
+    decide whether the body steps: over the people who stepped, a trial the step rule
+    answers without a step is given the mean displacement of the fitting subjects' trials
+    without a step (a body that stands ends near where it stood), the others the least-
+    squares displacement on push and body. The rule is the per-direction dv threshold,
+    scaled by a factor k < 1 to step more readily (k = 1: the accuracy-optimal one)."""
+    d_all = np.array([math.hypot(t.final_x, t.final_y) for t in trials])
+    A = np.array(
+        [
+            [1.0, t.impulse / t.mass, t.peak_force / t.mass, t.duration] + [float(t.angle == an) for an in angles[1:]]
+            for t in trials
+        ]
+    )
+
+    def predict(fit: np.ndarray, test: np.ndarray, k: float) -> tuple[np.ndarray, np.ndarray]:
+        step = np.zeros(len(trials), bool)
+        for an in angles:
+            m = ang == an
+            step[m & test] = dv[m & test] >= k * _threshold_rule(dv[m & fit], y[m & fit])
+        w, *_ = np.linalg.lstsq(A[fit & y], d_all[fit & y], rcond=None)
+        place = np.where(step, A @ w, float(np.mean(d_all[fit & ~y])))
+        return step, place
+
+    def scores(step, place, sel) -> str:
+        st = sel & y
+        tp, fp, fn = np.sum(step & y & sel), np.sum(step & ~y & sel), np.sum(~step & y & sel)
+        err = np.abs(place[st] - d_all[st])
+        missed = ~step[st]
+        return (
+            f"MAE {err.mean():.3f} m (of it {err[missed].sum() / st.sum():.3f} from the {missed.sum()} missed steps), "
+            f"r {np.corrcoef(place[st], d_all[st])[0, 1]:.3f}; accuracy {np.mean(step[sel] == y[sel]):.3f}, "
+            f"sensitivity {tp / (tp + fn):.3f}, precision {tp / (tp + fp):.3f}"
+        )
+
+    print("the same displacement MAE with the step decided by the dv rule (as validate scores the simulator)")
+    subjects = sorted(set(subj.tolist()))
+    for k in (1.0, 0.8, 0.6):
+        step = np.zeros(len(trials), bool)
+        place = np.zeros(len(trials))
+        for s in subjects:
+            te = subj == s
+            st_s, pl_s = predict(~te, te, k)
+            step[te], place[te] = st_s[te], pl_s[te]
+        print(f"  threshold x {k:g}, leave-subject-out: {scores(step, place, np.ones(len(trials), bool))}")
+        if held:
+            h = np.isin(subj, held)
+            step_h, place_h = predict(~h, h, k)
+            print(f"    fitted on the others, on the held-out subjects: {scores(step_h, place_h, h)}")
 
 
 if __name__ == "__main__":

@@ -231,6 +231,13 @@ def main(argv: list[str] | None = None) -> int:
         f" m/s | falls {h['falls']} not at rest {h['not at rest']}"
         f" | mean steps {np.mean([r['n_steps'] for r in rows]):.2f} | mean trial cost {h['cost']:.3f}"
     )
+    fd = s["final_displacement"]
+    bs, ms = fd["both_stepped"], fd["missed_steps"]
+    print(
+        f"  displacement MAE {fd['mae_m']:.3f} m = {bs['share_m']:.3f} where both stepped ({bs['n']}: MAE"
+        f" {bs['mae_m']:.3f}, bias {bs['bias_m']:+.3f} m) + {ms['share_m']:.3f} where the simulation did not"
+        f" step ({ms['n']}: MAE {ms['mae_m']:.3f} m)"
+    )
     if both:
         m = np.array([r["measured_displacement_m"] for r in both])
         sim = np.array([r["simulated_displacement_m"] for r in both])

@@ -54,6 +54,9 @@ def test_rows_and_summary(results, tmp_path):
     assert st["accuracy"] == 1.0 and st["brier"] == 0.0  # deterministic: Brier = 1 - accuracy
     assert s["final_displacement"]["n"] == 1
     assert s["final_displacement"]["mae_m"] == pytest.approx(abs(rows[1]["simulated_displacement_m"] - 0.5))
+    fd = s["final_displacement"]
+    assert (fd["both_stepped"]["n"], fd["missed_steps"]["n"]) == (1, 0)  # the one stepper was stepped
+    assert fd["both_stepped"]["share_m"] + fd["missed_steps"]["share_m"] == pytest.approx(fd["mae_m"])
     assert set(s["by_angle"]) == {"90"}
     assert all(0.0 <= v <= 1.0 for v in s["torque_within_limits"].values())
     assert s["a_push"] == default_params().a_PUSH

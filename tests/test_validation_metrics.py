@@ -11,6 +11,7 @@ import pytest
 from pushrecovery.errors import PushRecoveryError
 from pushrecovery.validation.metrics import (
     confusion,
+    displacement_breakdown,
     displacement_errors,
     mae,
     plot_confusion,
@@ -192,3 +193,33 @@ def test_kappa_on_known_cases():
     b = [True, True, True, False, True, False, False, False]
     assert _kappa(a, b) == pytest.approx(0.5)
     assert math.isnan(_kappa([], []))
+
+
+def test_displacement_breakdown_adds_up_to_the_mae():
+    # four people who stepped; the simulation stepped on the first three
+    measured = [0.4, 0.6, 0.5, 0.3]
+    simulated = [0.3, 0.8, 0.5, 0.05]
+    stepped = [True, True, True, False]
+    # errors -0.1, +0.2, 0 | -0.25: both MAE 0.1, bias +0.1/3; missed 0.25, bias -0.25
+    # shares: 0.3/4 = 0.075 and 0.25/4 = 0.0625, sum 0.1375 = the MAE of all four
+    b = displacement_breakdown(measured, simulated, stepped)
+    assert b["both_stepped"]["n"] == 3 and b["missed_steps"]["n"] == 1
+    assert b["both_stepped"]["mae_m"] == pytest.approx(0.1)
+    assert b["both_stepped"]["bias_m"] == pytest.approx(0.1 / 3)
+    assert b["missed_steps"]["mae_m"] == pytest.approx(0.25)
+    assert b["missed_steps"]["bias_m"] == pytest.approx(-0.25)
+    assert b["both_stepped"]["share_m"] == pytest.approx(0.075)
+    assert b["missed_steps"]["share_m"] == pytest.approx(0.0625)
+    total = displacement_errors(measured, simulated)["mae_m"]
+    assert b["both_stepped"]["share_m"] + b["missed_steps"]["share_m"] == pytest.approx(total)
+    # r over the three both-stepped pairs: dx = (-.1, .1, 0), dy = (-.7, .8, -.1) / 3;
+    #   sum dx dy = .05, sum dx^2 = .02, sum dy^2 = 1.14 / 9 -> r = .05 / sqrt(.02 * .12667) = 0.99340
+    assert b["both_stepped"]["corr"] == pytest.approx(0.99340, abs=1e-5)
+
+
+def test_displacement_breakdown_empty_part_and_bad_pairing():
+    b = displacement_breakdown([0.4, 0.6], [0.5, 0.5], [True, True])
+    assert b["missed_steps"]["n"] == 0 and b["missed_steps"]["share_m"] == 0.0
+    assert math.isnan(b["missed_steps"]["mae_m"]) and math.isnan(b["missed_steps"]["bias_m"])
+    with pytest.raises(PushRecoveryError, match="simulated_step"):
+        displacement_breakdown([0.4, 0.6], [0.5, 0.5], [True])

@@ -388,7 +388,7 @@ def sway_markdown(table: list[dict]) -> list[str]:
 
 
 def _metrics(rows: list[dict]) -> dict:
-    from pushrecovery.validation.metrics import confusion, displacement_errors
+    from pushrecovery.validation.metrics import confusion, displacement_breakdown, displacement_errors
 
     m = np.array([r["measured_step"] for r in rows], bool)
     s = np.array([r["simulated_step"] for r in rows], bool)
@@ -397,6 +397,11 @@ def _metrics(rows: list[dict]) -> dict:
     disp = displacement_errors(
         [r["measured_displacement_m"] for r in steppers], [r["simulated_displacement_m"] for r in steppers]
     )
+    parts = displacement_breakdown(
+        [r["measured_displacement_m"] for r in steppers],
+        [r["simulated_displacement_m"] for r in steppers],
+        [bool(r["simulated_step"]) for r in steppers],
+    )
     prob = np.array([r["simulated_step_probability"] for r in rows], float)
     return {
         "n_trials": len(rows),
@@ -404,7 +409,10 @@ def _metrics(rows: list[dict]) -> dict:
             **{k: cm[k] for k in ("sensitivity", "precision", "accuracy", "tp", "fp", "tn", "fn")},
             "brier": float(np.mean((prob - m) ** 2)) if rows else math.nan,
         },
-        "final_displacement": {k: disp[k] for k in ("mae_m", "rmse_m", "corr", "n")},
+        # with where the error comes from: the trials the simulation stepped too, and those
+        # it answered without a step (their share of the MAE is about the people's own
+        # displacement: a body that stands ends near where it stood)
+        "final_displacement": {**{k: disp[k] for k in ("mae_m", "rmse_m", "corr", "n")}, **parts},
         "peak_speed": _speed_errors(rows, "peak_speed_m_s"),
         "peak_speed_before_step": _speed_errors(rows, "peak_speed_before_step_m_s"),
         "min_ttbos": _ttbos_errors(rows),
@@ -588,6 +596,13 @@ def _report(out: Path, s: dict, rejected) -> None:
         "## Final CoM displacement (trials where the person stepped)",
         "",
         f"MAE {_fmt(fd['mae_m'])} m, RMSE {_fmt(fd['rmse_m'])} m, r {_fmt(fd['corr'])} (n = {fd['n']})",
+        "",
+        "| where the simulation | n | MAE [m] | mean error (sim - people) [m] | share of the MAE [m] |",
+        "|---|---|---|---|---|",
+        *(
+            f"| {label} | {fd[k]['n']} | {_fmt(fd[k]['mae_m'])} | {_fmt(fd[k]['bias_m'])} | {_fmt(fd[k]['share_m'])} |"
+            for k, label in (("both_stepped", "stepped too"), ("missed_steps", "did not step"))
+        ),
         "",
         "![displacement](displacement.png)",
         "",

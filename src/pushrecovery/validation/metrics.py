@@ -113,6 +113,39 @@ def displacement_errors(measured, simulated) -> dict:
     }
 
 
+def displacement_breakdown(measured, simulated, simulated_step) -> dict:
+    """Where the displacement error of the people who stepped comes from [m].
+
+    The trials are split by the simulated outcome: ``both_stepped`` (the simulation
+    stepped too) and ``missed_steps`` (it answered without a step). For each part: ``n``,
+    ``mae_m`` (its own mean |s - m|), ``bias_m`` (mean s - m) and ``share_m`` =
+    sum |s - m| over the part / n of all, so that the two shares add up to the MAE of
+    :func:`displacement_errors`; ``both_stepped`` also has ``corr`` (Pearson r).
+    Parts without trials have NaN figures and a share of 0.
+
+    Args:
+        measured, simulated: paired displacements (any shape) [m].
+        simulated_step: whether the simulation stepped, paired with them.
+    """
+    x, y = _paired(measured, simulated)
+    stepped = np.asarray(simulated_step, dtype=bool).ravel()
+    if stepped.shape != x.shape:
+        raise PushRecoveryError(f"simulated_step must pair with the displacements, got {stepped.shape} and {x.shape}")
+    out = {}
+    for key, sel in (("both_stepped", stepped), ("missed_steps", ~stepped)):
+        d = y[sel] - x[sel]
+        part = {
+            "n": int(sel.sum()),
+            "mae_m": float(np.mean(np.abs(d))) if d.size else math.nan,
+            "bias_m": float(np.mean(d)) if d.size else math.nan,
+            "share_m": float(np.sum(np.abs(d)) / x.size) if x.size else math.nan,
+        }
+        if key == "both_stepped":
+            part["corr"] = _pearson(x[sel], y[sel])
+        out[key] = part
+    return out
+
+
 def resample_curves(curves, n: int = 101) -> np.ndarray:
     """Curves of any lengths, each linearly resampled onto n points of normalised time.
 
