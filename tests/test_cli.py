@@ -917,3 +917,67 @@ def test_a_run_that_fails_into_new_nested_folders_leaves_none(tmp_path):
             (tmp / "summary.json").write_text("{}")
             raise RuntimeError("half way")
     assert list(tmp_path.iterdir()) == []
+
+
+# ------------------------------------------------------------- simulate --trial
+def _trial_table(tmp_path) -> Path:
+    from test_trials import SYNTH, write_table
+
+    return write_table(tmp_path / "trials.csv", SYNTH)  # made-up rows, not measured data
+
+
+def test_simulate_a_trial_writes_validates_row_beside_the_run(tmp_path):
+    """--trial runs the subject's body and the trial's push, and its summary holds the row
+    validate writes for that trial, to the last digit."""
+    from pushrecovery.analysis.validate import run_validation
+    from pushrecovery.data import find_trial, load_trials
+    from pushrecovery.params import default_params
+
+    table = _trial_table(tmp_path)
+    out = tmp_path / "run"
+    rc, _, err = run_cli(
+        ["simulate", "--trial", "BBB02/PM135_1", "--trials", table, "--out", out, "--no-video", "--no-plots", "--quiet"]
+    )
+    assert rc == 0, err
+    s = json.loads((out / "summary.json").read_text())
+    assert s["inputs"]["body"]["height"] == 1.6 and s["inputs"]["body"]["mass"] == 55.5
+    assert s["inputs"]["push"]["angle"] == 135.0 and s["inputs"]["push"]["duration"] == 0.65
+    trial = find_trial(load_trials(table), "BBB02/0/PM135_1")
+    row = run_validation([trial], default_params(), workers=1)[0]["row"]
+    assert s["trial"]["id"] == "BBB02/0/PM135_1"
+    assert {k: s["trial"][k] for k in row} == json.loads(json.dumps(row))  # the same row
+
+
+@pytest.mark.parametrize(
+    "extra,fragment",
+    [
+        (["--trial", "AAA01"], "give SUBJECT/SC/PUSHNAME"),
+        (["--trial", "AAA01/2/PH0_2"], "SC must be 0 or 1"),
+        (["--trial", "ZZZ99/0/PH0_2"], "no subject 'ZZZ99'"),
+        (["--trial", "AAA01/0/PH0_2"], "AAA01's trials are AAA01/0/PL90_1, AAA01/1/PH0_2"),
+        (["--trial", "AAA01/PH0_2", "--force", "80"], "drop --force"),
+        (["--trial", "AAA01/PH0_2", "--height", "1.8", "--angle", "45"], "drop --height, --angle"),
+    ],
+)
+def test_simulate_trial_errors_are_one_line(tmp_path, extra, fragment):
+    table = _trial_table(tmp_path)
+    rc, out, err = run_cli(["simulate", *extra, "--trials", table, "--out", tmp_path / "o", "--quiet"])
+    assert rc == 2 and out == "" and err.count("\n") == 1 and fragment in err, err
+    assert not (tmp_path / "o").exists()
+
+
+def test_simulate_trials_without_trial_is_an_error(tmp_path):
+    rc, _, err = run_cli(["simulate", "--trials", _trial_table(tmp_path), "--out", tmp_path / "o", "--quiet"])
+    assert rc == 2 and err.count("\n") == 1 and "give --trial" in err, err
+
+
+def test_find_trial_names_the_condition_when_two_match():
+    from pushrecovery.data import find_trial, trial_id
+    from pushrecovery.data.trials import Trial
+    from pushrecovery.errors import PushRecoveryError
+
+    a = Trial("S1", 0, "PH90_1", "H", 90.0, 70.0, 1.75, True, 30.0, 90.0, 0.7, 1.2, 0.2, 0.5, 0.0, 0.5, -1)
+    b = dataclasses.replace(a, sc_index=1)
+    with pytest.raises(PushRecoveryError, match="2 trials match .*give the condition SC"):
+        find_trial([a, b], "S1/PH90_1")
+    assert find_trial([a, b], "S1/1/PH90_1") is b and trial_id(b) == "S1/1/PH90_1"

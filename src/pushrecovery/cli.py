@@ -267,6 +267,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_body_args(s)
     _add_push_args(s)
+    g = s.add_argument_group("human trial (instead of the body's size and the push)")
+    g.add_argument(
+        "--trial",
+        help="simulate this trial of the table, SUBJECT/SC/PUSHNAME (e.g. CRR1297A/0/PH0_2; SUBJECT/PUSHNAME "
+        "where unique): the subject's height and mass and the trial's push; summary.json gets the measured and "
+        "simulated outcome side by side under 'trial'",
+    )
+    g.add_argument("--trials", type=_path, help=TRIALS_HELP + "; with --trial")
     _add_sim_args(s)
     s.add_argument(
         "--params",
@@ -300,6 +308,27 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_variability_args(w)
     w.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    b = sub.add_parser("batch", help="simulate every push of a table (one body and push per row) in parallel")
+    b.add_argument(
+        "--pushes",
+        required=True,
+        type=_path,
+        help="CSV table with a header row, one push per row; columns (any of them, the rest at simulate's "
+        "defaults): id, height, mass, friction, force or impulse, duration, angle, start, profile, exponent, "
+        "push_body, push_height, seed",
+    )
+    b.add_argument("--params", type=_path, help=PARAMS_HELP)
+    b.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="worker processes (default: all cores)")
+    b.add_argument(
+        "--sim-duration",
+        dest="sim_duration",
+        type=_number,
+        help="simulated time of every row [s] (default: until 3 s after the push ends, at least 5 s)",
+    )
+    b.add_argument("--out", required=True, type=_path, help="output folder (batch.csv, batch.json)")
+    _add_variability_args(b)
+    b.add_argument("--quiet", action="store_true", help="no progress bar")
 
     v = sub.add_parser(
         "validate", help="simulate the human push trials and compare (step trigger, displacement, torques)"
@@ -431,17 +460,95 @@ def _cmd_simulate(args) -> int:
         # over the scenario's [params]; 'uncalibrated' names the starting values, as for
         # sweep, validate and calibrate
         scenario = dataclasses.replace(scenario, params=params_argument(args.params, scenario.params))
+    trial = _trial_argument(args)
+    if trial is not None:
+        from pushrecovery.data.scenario import trial_push
+
+        # the subject's size and the trial's push; the run stops as validate's do (1 s
+        # after the body has come to rest, 0.5 s after a fall), so that the comparison
+        # is validate's row for the trial
+        scenario = dataclasses.replace(
+            scenario,
+            body=dataclasses.replace(scenario.body, height=trial.height, mass=trial.mass),
+            push=trial_push(trial),
+            sim=dataclasses.replace(scenario.sim, stop_after_rest=1.0, after_fall=0.5),
+        )
     out = Path(args.out)
     from pushrecovery.io.run_folder import RUN_FILES, check_outputs
 
     planned = [n for n in RUN_FILES if (n != "plot.png" or output.plots) and (n != "video.mp4" or output.video)]
     check_outputs(out, planned, RUN_FILES)  # before the simulation, not after it
     result = simulate(scenario)
+    if trial is not None:
+        from pushrecovery.analysis.validate import trial_comparison
+        from pushrecovery.data.trials import trial_id
+
+        result.summary["trial"] = {"id": trial_id(trial), **trial_comparison(trial, result)}
     result.save(out, output, progress=not args.quiet and sys.stderr.isatty())
     if not args.quiet:
         s = {k: v for k, v in result.summary.items() if k not in ("inputs", "steps")}
         print(json.dumps(s, indent=2))
         print(f"wrote {out}/")
+    return 0
+
+
+#: simulate's options that --trial replaces (the body's size and the push), by flag
+_TRIAL_REPLACES = (
+    ("--config", "config"),
+    ("--height", "height"),
+    ("--mass", "mass"),
+    ("--force", "force"),
+    ("--impulse", "impulse"),
+    ("--duration", "duration"),
+    ("--angle", "angle"),
+    ("--start", "start"),
+    ("--profile", "profile"),
+    ("--exponent", "exponent"),
+    ("--force-file", "file"),
+    ("--sample-rate", "sample_rate"),
+    ("--push-body", "body"),
+    ("--push-height", "point_height"),
+)
+
+
+def _trial_argument(args):
+    """The trial ``simulate --trial`` names (None without it), from ``--trials`` or the
+    default table; the options it replaces are an error beside it."""
+    if args.trial is None:
+        if args.trials is not None:
+            raise PushRecoveryError("--trials: give --trial SUBJECT/SC/PUSHNAME too (the trial to simulate)")
+        return None
+    from pushrecovery.data.trials import default_data_dir, find_trial, load_trials
+
+    given = [flag for flag, name in _TRIAL_REPLACES if getattr(args, name) is not None]
+    if given:
+        raise PushRecoveryError(
+            f"--trial {args.trial}: the trial sets the body's size and the push; drop {', '.join(given)}"
+        )
+    from pushrecovery.data.series import attach_series
+
+    path = Path(args.trials) if args.trials else default_data_dir()
+    trials, rejected = load_trials(path, strict=False)
+    try:
+        # with its measured CoM series where the folder has one (as validate reads it)
+        return attach_series([find_trial(trials, args.trial, where=str(path))], path)[0]
+    except PushRecoveryError as exc:
+        if rejected:  # the trial may be a row that cannot be simulated
+            raise PushRecoveryError(
+                f"{exc} ({len(rejected)} rows of it cannot be simulated, e.g. row {rejected[0][0]}: {rejected[0][1]})"
+            ) from None
+        raise
+
+
+def _cmd_batch(args) -> int:
+    from pushrecovery.analysis.batch import batch_spec, run_batch
+
+    spec = batch_spec(Path(args.pushes), params_argument(args.params), _variability_argument(args), args.sim_duration)
+    csv_path = run_batch(spec, Path(args.out), workers=args.workers, progress=not args.quiet and sys.stderr.isatty())
+    if not args.quiet:
+        counts = json.loads((Path(args.out) / "batch.json").read_text())["outcomes"]
+        print(f"{len(spec.rows)} pushes: " + ", ".join(f"{n} {k}" for k, n in counts.items()))
+        print(f"wrote {csv_path}")
     return 0
 
 
@@ -858,6 +965,8 @@ def main(argv: list[str] | None = None) -> int:
             return _cmd_model(args)
         if args.command == "sweep":
             return _cmd_sweep(args)
+        if args.command == "batch":
+            return _cmd_batch(args)
         if args.command == "validate":
             return _cmd_validate(args)
         if args.command == "calibrate":

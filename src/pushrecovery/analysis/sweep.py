@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from pushrecovery.body.model import BodyConfig
-from pushrecovery.errors import PushRecoveryError, check_finite, check_range, differences, short_repr
+from pushrecovery.errors import PushRecoveryError, check_finite, check_range, short_repr
 from pushrecovery.params import ModelParams
 from pushrecovery.sim.variability import Variability, check_repeats
 
@@ -255,76 +255,17 @@ def run_sweep(spec: SweepSpec, out: Path, workers: int = 1, progress: bool = Tru
     """Run (or resume) the sweep into folder ``out``; return the CSV path."""
     if workers < 1:
         raise PushRecoveryError(f"workers = {workers}: must be at least 1")
-    from pushrecovery.io.run_folder import make_folder, remove_created, write_file_atomic
+    from pushrecovery.io.resumable import append_rows, open_table
 
-    created = make_folder(out)
     meta_path, csv_path = out / "sweep.json", out / "sweep.csv"
-    for p in (meta_path, csv_path):
-        if p.exists() and not p.is_file():
-            raise PushRecoveryError(f"{p} is not a file: use another --out folder")
-    meta = spec.as_dict()
-    if meta_path.exists():
-        try:
-            old = json.loads(meta_path.read_text())
-            if not isinstance(old, dict):
-                raise ValueError(f"a JSON {type(old).__name__}, not an object")
-        except (OSError, ValueError) as exc:
-            raise PushRecoveryError(
-                f"{meta_path} is not a sweep description ({exc}); use another --out folder to start a new one"
-            ) from None
-        old, now = _older_fields_filled(old, meta), json.loads(json.dumps(meta))
-        if old != now:
-            # name what differs (angle, body.mass, forces...): the folder may be of a sweep run long ago
-            what = differences(old, now)
-            raise PushRecoveryError(
-                f"{out} holds a different sweep ({meta_path}){': ' + what if what else ''}; remove the folder or "
-                "give another --out"
-            )
-    else:
-        if _has_rows(csv_path):
-            # rows of a sweep whose description is gone: nothing says which sweep they are
-            raise PushRecoveryError(
-                f"{csv_path} has rows but {meta_path.name} beside it is missing, so they cannot be told to be "
-                "this sweep's: use another --out folder, or remove the file to start over"
-            )
-        try:
-            write_file_atomic(meta_path, (json.dumps(meta, indent=2) + "\n").encode(), "sweep description")
-        except PushRecoveryError:
-            remove_created(out, created)  # nothing written: leave no empty folder behind
-            raise
-    _drop_torn_row(csv_path)
+    created = open_table(
+        out, meta_path, csv_path, spec.as_dict(), "sweep", lambda old, now: (_older_fields_filled(old, now), now)
+    )
     done = _read_done(csv_path, spec.cells())
     todo = [c for c in spec.cells() if c not in done]
-    new_file = not csv_path.exists() or csv_path.stat().st_size == 0
-    bar = None
-    written = 0
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(spec.cells()), initial=len(spec.cells()) - len(todo), desc="sweep", unit="push")
-    try:
-        with csv_path.open("a", newline="") as fh:
-            w = csv.DictWriter(fh, fieldnames=COLUMNS)
-            if new_file:
-                w.writeheader()
-            for row in _map(spec, todo, workers):
-                w.writerow(row)
-                fh.flush()
-                written += 1
-                if bar is not None:
-                    bar.update(1)
-    except PushRecoveryError:
-        if written == 0:
-            remove_created(out, created, tree=True)  # a sweep that never ran a cell leaves nothing
-        raise
-    except OSError as exc:
-        raise PushRecoveryError(
-            f"cannot write {csv_path}: {exc.strerror or exc}; the rows written so far are kept, and the same "
-            "command resumes from them"
-        ) from None
-    finally:
-        if bar is not None:
-            bar.close()
+    append_rows(
+        out, created, csv_path, COLUMNS, _map(spec, todo, workers), len(spec.cells()), len(todo), "sweep", progress
+    )
     return csv_path
 
 
@@ -341,26 +282,6 @@ def _older_fields_filled(old: dict, meta: dict) -> dict:
             if k not in old[part] and v == getattr(default, k, object()):
                 old[part][k] = v
     return old
-
-
-def _drop_torn_row(csv_path: Path) -> None:
-    """Cut a last row that an interrupted write left without its line end (a full disk,
-    a killed process), so that a resumed sweep runs that cell again."""
-    if not csv_path.exists():
-        return
-    with csv_path.open("rb+") as fh:
-        data = fh.read()
-        if data and not data.endswith(b"\n"):
-            fh.truncate(data.rfind(b"\n") + 1)
-
-
-def _has_rows(csv_path: Path) -> bool:
-    """True if ``csv_path`` exists and has a line after its first (the header)."""
-    if not csv_path.is_file():
-        return False
-    with csv_path.open("rb") as fh:
-        fh.readline()
-        return any(line.strip() for line in fh)
 
 
 def _map(spec: SweepSpec, cells: list[tuple[float, float, int]], workers: int) -> Iterable[dict]:

@@ -124,6 +124,13 @@ def _simulate_trials(trials: tuple[Trial, ...], params: ModelParams, variability
     return [_trial_result(t, r) for t, r in zip(trials, results, strict=True)]
 
 
+def trial_comparison(trial: Trial, result) -> dict:
+    """The measured and simulated outcome of one trial's run (a :class:`~pushrecovery.api.Result`
+    of its scenario): the row ``validate`` writes to ``trials.csv`` for it (columns
+    :data:`ROW_COLUMNS`)."""
+    return _trial_result(trial, result)["row"]
+
+
 def _trial_result(trial: Trial, r) -> dict:
     """The comparison row, torque-limit counts and torque samples of one trial's run."""
     from pushrecovery.body.joints import DOF_NAMES

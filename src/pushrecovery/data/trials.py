@@ -399,6 +399,41 @@ def load_series(path: str | Path, rows: int | None = None) -> np.ndarray:
     return np.vstack(out)
 
 
+def trial_id(trial: Trial) -> str:
+    """The trial's name as :func:`find_trial` reads it: ``SUBJECT/SC/PUSHNAME``."""
+    return f"{trial.subject}/{trial.sc_index}/{trial.push_name}"
+
+
+def find_trial(trials: list[Trial], ident: str, where: str = "the table") -> Trial:
+    """The trial named ``SUBJECT/SC/PUSHNAME`` (e.g. ``CRR1297A/0/PH0_2``), or
+    ``SUBJECT/PUSHNAME`` where the subject has that push in one condition only.
+
+    Raises:
+        PushRecoveryError: one line naming the id and what ``where`` holds instead.
+    """
+    parts = [x.strip() for x in str(ident).split("/")]
+    if len(parts) not in (2, 3) or not all(parts):
+        raise PushRecoveryError(f"trial {ident!r}: give SUBJECT/SC/PUSHNAME, e.g. CRR1297A/0/PH0_2")
+    subject, name = parts[0], parts[-1]
+    sc = parts[1] if len(parts) == 3 else None
+    if sc is not None and sc not in ("0", "1"):
+        raise PushRecoveryError(f"trial {ident!r}: the condition SC must be 0 or 1, got {sc!r}")
+    of_subject = [t for t in trials if t.subject == subject]
+    if not of_subject:
+        shown = ", ".join(sorted({t.subject for t in trials})[:30])
+        raise PushRecoveryError(f"trial {ident!r}: no subject {subject!r} in {where}; its subjects are {shown}")
+    hits = [t for t in of_subject if t.push_name == name and (sc is None or str(t.sc_index) == sc)]
+    if not hits:
+        names = sorted({trial_id(t) for t in of_subject})
+        shown = ", ".join(names[:12]) + (f", ... ({len(names)} in all)" if len(names) > 12 else "")
+        raise PushRecoveryError(f"trial {ident!r}: not in {where}; {subject}'s trials are {shown}")
+    if len(hits) > 1:
+        raise PushRecoveryError(
+            f"trial {ident!r}: {len(hits)} trials match ({', '.join(trial_id(t) for t in hits)}): give the condition SC"
+        )
+    return hits[0]
+
+
 def indices_by_body(trials: list[Trial]) -> list[list[int]]:
     """Indices of ``trials`` grouped by body (height, mass), groups in order of first
     appearance: the trials whose runs can share their quiet standing before the push."""
