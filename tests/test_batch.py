@@ -123,3 +123,11 @@ def test_a_seed_per_row_gives_that_rows_noise(tmp_path):
     a, b, c = _rows(tmp_path / "n" / "batch.csv")
     assert a["peak_com_speed_m_s"] != b["peak_com_speed_m_s"]
     assert {k: a[k] for k in RESULT_COLUMNS} == {k: c[k] for k in RESULT_COLUMNS}
+
+
+def test_a_table_named_as_the_batchs_own_output_is_refused(tmp_path):
+    (tmp_path / "o").mkdir()
+    table = _table(tmp_path / "o", "force\n80\n", "batch.csv")
+    rc, _, err = run_cli(["batch", "--pushes", table, "--out", tmp_path / "o", "--quiet"])
+    assert rc == 2 and err.count("\n") == 1 and "is the batch's own batch.csv" in err, err
+    assert table.read_text() == "force\n80\n"

@@ -38,6 +38,7 @@ import hashlib
 import io
 import json
 import math
+import os
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -350,6 +351,11 @@ def run_batch(spec: BatchSpec, out: Path, workers: int = 1, progress: bool = Tru
         return {k: v for k, v in x.items() if k not in ("pushes", "outcomes")}
 
     meta_path, csv_path = out / "batch.json", out / "batch.csv"
+    for p in (meta_path, csv_path):
+        if os.path.realpath(p) == os.path.realpath(spec.source):
+            raise PushRecoveryError(
+                f"the pushes table {spec.source!r} is the batch's own {p.name}: give --out another folder"
+            )
     meta = json.loads(json.dumps(spec.as_dict()))
     created = open_table(out, meta_path, csv_path, meta, "batch", lambda old, now: (same(old), same(now)))
     done = _read_done(csv_path, spec)
