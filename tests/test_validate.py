@@ -73,7 +73,12 @@ def test_rows_and_summary(results, tmp_path):
     ):
         assert (tmp_path / f).is_file(), f
     assert json.loads((tmp_path / "validation.json").read_text())["n_trials"] == 2
-    assert "row 7: example rejected row" in (tmp_path / "report.md").read_text()
+    report = (tmp_path / "report.md").read_text()
+    assert "row 7: example rejected row" in report
+    # the one person who stepped, as the trial id simulate --trial takes, with both outcomes
+    assert "## The largest displacement errors (1 of the 1 people who stepped)" in report
+    assert f"| {rows[1]['subject']}/{rows[1]['sc_index']}/{rows[1]['push_name']} | 90 | 0.500 |" in report
+    assert f"{rows[1]['simulated_displacement_m']:.3f} |" in report
 
 
 def test_a_write_that_fails_leaves_the_folder_as_it_was(results, tmp_path, monkeypatch):

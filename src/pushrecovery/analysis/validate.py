@@ -543,7 +543,7 @@ def _write_validation(out: Path, results, summary, rejected, trajectory) -> None
         plot_trajectories(
             time, curves, measured, out / "trajectory.png", spm, title=info["trial"], fell=info.get("run_fell")
         )
-    _report(out, summary, rejected)
+    _report(out, summary, rejected, rows)
 
 
 def _torque_figures(out: Path, results: list[dict], max_samples: int = 20000) -> None:
@@ -580,7 +580,7 @@ def _fmt(v) -> str:
     )
 
 
-def _report(out: Path, s: dict, rejected) -> None:
+def _report(out: Path, s: dict, rejected, rows: list[dict] | None = None) -> None:
     st, fd = s["step_trigger"], s["final_displacement"]
     ps, pb, mt = s["peak_speed"], s["peak_speed_before_step"], s["min_ttbos"]
     lines = [
@@ -724,9 +724,38 @@ def _report(out: Path, s: dict, rejected) -> None:
             f"push's start: measured {_fmt(ms)} s (its force series' onset plus the simulated pulse's rise to 5 % "
             f"of its peak), simulated {_fmt(ss)} s.",
         ]
+    lines += _disagreements(rows or [])
     if rejected:
         lines += ["", "## Rows not simulated", ""] + [f"- row {r}: {why}" for r, why in rejected]
     (out / "report.md").write_text("\n".join(lines) + "\n")
+
+
+#: trials listed in the report's table of the largest displacement errors
+WORST_SHOWN = 10
+
+
+def _disagreements(rows: list[dict]) -> list[str]:
+    """The report's table of the people who stepped with the largest displacement errors,
+    each with the id that ``pushrecovery simulate --trial`` takes to show its run."""
+    st = [r for r in rows if r["measured_step"]]
+    if not st:
+        return []
+    worst = sorted(st, key=lambda r: -abs(r["simulated_displacement_m"] - r["measured_displacement_m"]))[:WORST_SHOWN]
+    lines = [
+        "",
+        f"## The largest displacement errors ({len(worst)} of the {len(st)} people who stepped)",
+        "",
+        "| trial | angle | people: displacement [m] | simulation: outcome, steps, displacement [m] |",
+        "|---|---|---|---|",
+    ]
+    for r in worst:
+        lines.append(
+            f"| {r['subject']}/{r['sc_index']}/{r['push_name']} | {r['angle_deg']:g} | "
+            f"{r['measured_displacement_m']:.3f} | {r['simulated_outcome']}, {r['n_steps']}, "
+            f"{r['simulated_displacement_m']:.3f} |"
+        )
+    lines += ["", "Watch one: `pushrecovery simulate --trial SUBJECT/SC/PUSHNAME --out DIR` (its video and summary)."]
+    return lines
 
 
 __all__ = ["run_validation", "summarize", "write_validation"]
