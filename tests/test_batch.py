@@ -131,3 +131,14 @@ def test_a_table_named_as_the_batchs_own_output_is_refused(tmp_path):
     rc, _, err = run_cli(["batch", "--pushes", table, "--out", tmp_path / "o", "--quiet"])
     assert rc == 2 and err.count("\n") == 1 and "is the batch's own batch.csv" in err, err
     assert table.read_text() == "force\n80\n"
+
+
+def test_the_api_defaults_to_the_shipped_parameters(tmp_path):
+    """batch_spec and SweepSpec without parameters run the shipped set, as a Scenario
+    and the CLI do (not the calibration's starting values)."""
+    from pushrecovery.analysis.sweep import SweepSpec
+    from pushrecovery.params import default_params, uncalibrated_params
+
+    assert default_params() != uncalibrated_params()
+    assert batch_spec(_table(tmp_path, "force\n80\n")).params == default_params()
+    assert SweepSpec(forces=(0.0,), durations=(0.2,)).params == default_params()

@@ -84,7 +84,7 @@ def test_resume_with_another_sweep_is_refused(tmp_path, capsys):
             run_sweep(spec, out, workers=1, progress=False)
         assert str(e.value).startswith(f"{out} holds a different sweep ({out / 'sweep.json'}): {what}"), str(e.value)
     assert sorted((p.name, p.read_bytes()) for p in out.iterdir()) == before  # nothing written
-    # the CLI: the same one line, exit 2
+    # the CLI (whose default parameters are SweepSpec's, the shipped set): the same one line, exit 2
     rc = main(
         [
             "sweep",
@@ -94,8 +94,6 @@ def test_resume_with_another_sweep_is_refused(tmp_path, capsys):
             "0.2",
             "--angle",
             "45",
-            "--params",
-            "uncalibrated",
             "--out",
             str(out),
             "--quiet",

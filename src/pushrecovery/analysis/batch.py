@@ -45,7 +45,7 @@ from pathlib import Path
 
 from pushrecovery.body.model import BodyConfig
 from pushrecovery.errors import PushRecoveryError, check_choice
-from pushrecovery.params import ModelParams
+from pushrecovery.params import ModelParams, default_params
 from pushrecovery.push.push import PushConfig
 from pushrecovery.sim.variability import Variability
 
@@ -191,7 +191,7 @@ class BatchSpec:
     header: tuple[str, ...]
     digest: str  # sha256 of the table's bytes
     source: str  # the table's path, as given
-    params: ModelParams = field(default_factory=ModelParams)
+    params: ModelParams = field(default_factory=default_params)  # the shipped set, as a Scenario's
     variability: Variability = field(default_factory=Variability)
     sim_duration: float | None = None  # [s]; None: until SETTLE_AFTER after the push
 
@@ -227,7 +227,7 @@ def batch_spec(path, params=None, variability=None, sim_duration=None) -> BatchS
         tuple(header),
         hashlib.sha256(data).hexdigest(),
         str(path),
-        params if params is not None else ModelParams(),
+        params if params is not None else default_params(),
         variability,
         sim_duration,
     )

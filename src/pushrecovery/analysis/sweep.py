@@ -27,7 +27,7 @@ import numpy as np
 
 from pushrecovery.body.model import BodyConfig
 from pushrecovery.errors import PushRecoveryError, check_finite, check_range, short_repr
-from pushrecovery.params import ModelParams
+from pushrecovery.params import ModelParams, default_params
 from pushrecovery.sim.variability import Variability, check_repeats
 
 COLUMNS = (
@@ -94,7 +94,7 @@ class SweepSpec:
     angle: float = 90.0  # [deg]
     profile: str = "triangle"
     body: BodyConfig = field(default_factory=BodyConfig)
-    params: ModelParams = field(default_factory=ModelParams)
+    params: ModelParams = field(default_factory=default_params)  # the shipped set, as a Scenario's
     start: float = 1.0  # push onset [s]
     settle_after: float = 3.0  # simulated time after the push ends [s]
     variability: Variability = field(default_factory=Variability)  # noise; repeat r uses seed + r
