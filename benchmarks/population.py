@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pushrecovery.analysis.batch import batch_spec, run_batch
+from pushrecovery.analysis.batch import batch_spec, read_batch, run_batch
 from pushrecovery.body import anthropometry as A
 from pushrecovery.errors import PushRecoveryError
 
@@ -74,7 +74,7 @@ def main(argv: list[str]) -> int:
             w.writeheader()
             w.writerows(people)
         t0 = time.perf_counter()
-        rows = list(csv.DictReader(run_batch(batch_spec(table), out, workers=a.workers, progress=False).open()))
+        rows = read_batch(run_batch(batch_spec(table), out, workers=a.workers, progress=False))
     except PushRecoveryError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

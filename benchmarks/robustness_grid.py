@@ -23,7 +23,7 @@ import sys
 import time
 from pathlib import Path
 
-from pushrecovery.analysis.batch import batch_spec, run_batch
+from pushrecovery.analysis.batch import batch_spec, read_batch, run_batch
 from pushrecovery.cli import params_argument
 from pushrecovery.errors import PushRecoveryError
 
@@ -58,7 +58,7 @@ def main(argv: list[str]) -> int:
         write_grid(table)
         spec = batch_spec(table, params_argument(a.params), sim_duration=a.sim_duration)
         t0 = time.perf_counter()
-        rows = list(csv.DictReader(run_batch(spec, out, workers=a.workers, progress=False).open(newline="")))
+        rows = read_batch(run_batch(spec, out, workers=a.workers, progress=False))
     except PushRecoveryError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

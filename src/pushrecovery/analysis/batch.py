@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import functools
 import hashlib
 import io
 import json
@@ -297,19 +298,15 @@ def _groups(spec: BatchSpec, rows: list[BatchRow]) -> list[list[BatchRow]]:
 
 
 def _map(spec: BatchSpec, rows: list[BatchRow], workers: int) -> Iterable[dict]:
-    groups = _groups(spec, rows)
-    if workers == 1 or len(groups) <= 1:
-        for g in groups:
-            yield from _run_rows(spec, g)
-        return
-    from concurrent.futures import as_completed
+    from pushrecovery.sim.pool import map_groups
 
-    from pushrecovery.sim.pool import process_pool
+    return map_groups(functools.partial(_run_rows, spec), _groups(spec, rows), workers)
 
-    with process_pool(workers) as ex:
-        futs = [ex.submit(_run_rows, spec, g) for g in groups]
-        for fut in as_completed(futs):
-            yield from fut.result()
+
+def read_batch(csv_path: str | Path) -> list[dict]:
+    """The rows of a ``batch.csv`` (strings, as written), in the table's order."""
+    with Path(csv_path).open(newline="") as fh:
+        return sorted(csv.DictReader(fh), key=lambda r: int(r["row"]))
 
 
 def _read_done(csv_path: Path, spec: BatchSpec) -> dict[int, dict]:
@@ -364,8 +361,7 @@ def run_batch(spec: BatchSpec, out: Path, workers: int = 1, progress: bool = Tru
         out, created, csv_path, spec.columns, _map(spec, todo, workers), len(spec.rows), len(todo), "batch", progress
     )
     # all done: the table's order, and the outcome counts in the description
-    with csv_path.open(newline="") as fh:
-        rows = sorted(csv.DictReader(fh), key=lambda r: int(r["row"]))
+    rows = read_batch(csv_path)
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=spec.columns, lineterminator="\n")
     w.writeheader()

@@ -17,6 +17,7 @@ from __future__ import annotations
 import collections
 import csv
 import dataclasses
+import functools
 import json
 import math
 from collections.abc import Iterable
@@ -285,19 +286,9 @@ def _older_fields_filled(old: dict, meta: dict) -> dict:
 
 
 def _map(spec: SweepSpec, cells: list[tuple[float, float, int]], workers: int) -> Iterable[dict]:
-    groups = _groups(spec, cells)
-    if workers == 1 or len(groups) <= 1:
-        for g in groups:
-            yield from _run_cells(spec, g)
-        return
-    from pushrecovery.sim.pool import process_pool
+    from pushrecovery.sim.pool import map_groups
 
-    with process_pool(workers) as ex:  # forked: each worker builds its character on its first cell
-        futs = [ex.submit(_run_cells, spec, g) for g in groups]
-        from concurrent.futures import as_completed
-
-        for fut in as_completed(futs):
-            yield from fut.result()
+    return map_groups(functools.partial(_run_cells, spec), _groups(spec, cells), workers)
 
 
 def read_sweep(csv_path: Path) -> list[dict]:

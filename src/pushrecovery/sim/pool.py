@@ -14,7 +14,7 @@ from __future__ import annotations
 import contextlib
 import multiprocessing as mp
 import os
-from collections.abc import Iterator
+from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor
 
 
@@ -45,3 +45,21 @@ def process_pool(workers: int) -> Iterator[ProcessPoolExecutor]:
         stop_pool(pool)
         raise
     pool.shutdown(wait=True)
+
+
+def map_groups(fn: Callable[[list], list], groups: list[list], workers: int) -> Iterable:
+    """The items of ``fn(group)`` for every group: in this process where ``workers`` is 1
+    or there is one group at most (in order), else in a :func:`process_pool` of
+    ``workers``, as the groups finish. ``fn`` must be picklable (a module-level function,
+    or a ``functools.partial`` of one); each worker builds its character on its first
+    group (sweep cells, batch rows)."""
+    if workers == 1 or len(groups) <= 1:
+        for g in groups:
+            yield from fn(g)
+        return
+    from concurrent.futures import as_completed
+
+    with process_pool(workers) as ex:
+        futs = [ex.submit(fn, g) for g in groups]
+        for fut in as_completed(futs):
+            yield from fut.result()
