@@ -1,6 +1,7 @@
 # Two entry points for a fresh machine: `make demo` and `make test`. Both create the
-# virtual environment in .venv/, install the package with its dependencies, and install
-# the Debian Mesa packages for offscreen rendering when they are missing.
+# virtual environment in .venv/ (with PYTHON, default python3, which must be >= 3.11),
+# install the package with its dependencies, and install the Debian packages they need
+# when missing: Mesa for offscreen rendering, and the venv package of a Debian python3.
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
@@ -9,6 +10,9 @@ STAMP := $(VENV)/.installed-stamp
 .PHONY: demo test lint bench sysdeps venv clean
 
 $(STAMP): pyproject.toml
+	@$(PYTHON) -c 'import sys; sys.exit(sys.version_info < (3, 11))' 2>/dev/null || { \
+		echo "make: '$(PYTHON)' is not Python >= 3.11 (pushrecovery needs 3.11 or newer): give one, e.g. make PYTHON=python3.11 $(MAKECMDGOALS)" >&2; exit 2; }
+	@bash tools/install-sysdeps.sh $(PYTHON)
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check --upgrade pip
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[dev]'
@@ -17,7 +21,7 @@ $(STAMP): pyproject.toml
 venv: $(STAMP)
 
 sysdeps:
-	@bash tools/install-sysdeps.sh
+	@bash tools/install-sysdeps.sh $(PYTHON)
 
 demo: $(STAMP) sysdeps
 	$(BIN)/pushrecovery simulate --height 1.70 --mass 70 --force 150 --duration 0.75 \

@@ -14,9 +14,12 @@ sliding or turning about its heel or toe moves it):
   (at most the next 0.4 s, until the next step starts). This foot is unloaded as the body
   moves onto the new one;
 * **loaded double stance**: foot travel over ticks where the foot carries at least a
-  quarter of the body weight (its recorded vertical ground reaction force).
+  quarter of the body weight (its recorded vertical ground reaction force);
+* **single stance, turn**: how far the stance foot turns about the vertical while the
+  other leg swings (its recorded heading; a foot that rolls onto one corner of its sole
+  touches the floor at a point, which has no torsional friction, and can spin there).
 
-Prints mean, 90th percentile and largest value of each [cm].
+Prints mean, 90th percentile and largest value of each [cm; the turn in deg].
 """
 
 from __future__ import annotations
@@ -41,7 +44,8 @@ def foot_travel(rec) -> dict[str, list[float]]:
     st, fp, grf = rec.state, rec.foot_pos[:, :, :2], rec.grf[:, :, 2]
     dt = float(rec.time[1] - rec.time[0])
     weight = float(np.median(grf[: max(2, int(0.4 / dt))].sum(axis=1)))  # quiet standing
-    out = {"single stance": [], "after touch-down": [], "loaded double stance": []}
+    out = {"single stance": [], "after touch-down": [], "loaded double stance": [], "single stance, turn": []}
+    yaw = np.unwrap(rec.foot_yaw, axis=0)
     n = len(st)
     k = 1
     while k < n:
@@ -53,6 +57,7 @@ def foot_travel(rec) -> dict[str, list[float]]:
                 e += 1
             seg = fp[k:e, j]
             out["single stance"].append(float(np.hypot(*(seg - seg[0]).T).max()))
+            out["single stance, turn"].append(float(np.degrees(np.abs(yaw[k:e, j] - yaw[k, j]).max())))
             if e < n and st[e] == STANDING:  # touch-down: the stance foot now trails
                 f = e
                 while f < min(n, e + int(AFTER_TOUCHDOWN / dt)) and st[f] == STANDING:
@@ -92,11 +97,12 @@ def main(argv: list[str] | None = None) -> int:
             events.setdefault(k, []).extend(v)
     print(f"{len(sample)} trials (medium and high pushes of the calibration subjects):")
     for k, v in events.items():
-        x = np.array(v) * 100
+        deg = k.endswith("turn")
+        x, unit = (np.array(v), "deg") if deg else (np.array(v) * 100, "cm")
         if len(x):
             print(
-                f"  {k:22s} {len(x):4d} events: mean {x.mean():5.2f} cm, p90 {np.percentile(x, 90):5.2f} cm, "
-                f"max {x.max():5.2f} cm"
+                f"  {k:22s} {len(x):4d} events: mean {x.mean():5.2f} {unit}, p90 {np.percentile(x, 90):5.2f} {unit}, "
+                f"max {x.max():5.2f} {unit}"
             )
     return 0
 

@@ -91,6 +91,12 @@ def test_another_table_in_the_same_folder_is_an_error(tmp_path):
         ("force,duration\n80,-0.2\n", "row 1: push duration = -0.2 s is out of range"),
         ("force,seed\n80,1.5\n", "row 1, column seed: '1.5' is not an integer"),
         ("force,seed\n80,\n80,3\n", "row 2, column seed: a seed without noise changes nothing"),
+        ("force,angle\n80,90\n,45\n", "row 2: column 'angle' given without a force or impulse"),
+        ("height,duration\n1.7,0.5\n", "row 1: column 'duration' given without a force or impulse"),
+        # found before the run too, though only a model or the run's clock can tell
+        ("force,push_body\n80,thorax\n80,nose\n", "row 2: unknown body 'nose': allowed are pelvis"),
+        ("force,start\n80,1\n80,0.2\n", "row 2: push start 0.2 s is inside the settle phase"),
+        ("force,push_height\n80,1.3\n80,5\n", "row 2: push point height 5 m is outside the thorax"),
     ],
 )
 def test_malformed_tables_are_one_line_errors_and_write_nothing(tmp_path, text, fragment):
@@ -112,6 +118,25 @@ def test_columns_left_out_take_simulates_defaults(tmp_path):
     assert set(header) <= set(INPUT_COLUMNS)
     with pytest.raises(PushRecoveryError, match="sim duration = -1"):
         batch_spec(_table(tmp_path, "force\n80\n"), sim_duration=-1.0)
+    # a --sim-duration that ends the runs before a row's push is that row's error
+    with pytest.raises(
+        PushRecoveryError, match=r"row 2: push start 1\.5 s is at or after the end of the run \(1\.2 s\)"
+    ):
+        batch_spec(_table(tmp_path, "force,start\n80,0.6\n80,1.5\n"), sim_duration=1.2)
+
+
+def test_a_row_without_a_push_is_the_body_standing(tmp_path):
+    """No force or impulse (and no other push cell) is ``simulate``'s default, no push:
+    the body stands and takes no push impulse; a pushed row beside it is unaffected."""
+    rows, _, _ = read_pushes(_table(tmp_path, "height,force\n1.6,\n1.7,60\n"))
+    assert rows[0].push is None and rows[1].push == PushConfig(force=60.0)
+    table = _table(tmp_path, "height,force,angle\n1.6,,\n1.7,60,90\n")
+    rc, _, err = run_cli(["batch", "--pushes", table, "--workers", "1", "--out", tmp_path / "s", "--quiet"])
+    assert rc == 0, err
+    still, pushed = _rows(tmp_path / "s" / "batch.csv")
+    assert still["outcome"] == "stood" and float(still["impulse_Ns"]) == 0.0
+    assert float(still["peak_com_speed_m_s"]) < 0.05  # quiet standing
+    assert float(pushed["impulse_Ns"]) > 10.0
 
 
 def test_a_seed_per_row_gives_that_rows_noise(tmp_path):

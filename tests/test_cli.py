@@ -201,7 +201,7 @@ def test_file_profile_without_force_file(tmp_path, out):
     ("content", "fragments"),
     [
         ("10\n20\nabc\n30\n", ["line 3", "'abc'", "is not a number", "force value in N"]),
-        ("10\n-2\n30\n", ["line 2", "'-2'", ">= 0 N"]),
+        ("10\n-2\n30\n", ["line 2", "force -2 N is a pull", ">= 0 N"]),
         ("10\nnan\n30\n", ["line 2", "'nan'", "finite"]),
         ("25\n", ["1 force sample", "at least 2"]),
         ("0\n0\n0\n", ["every force sample is 0", "positive"]),
@@ -317,7 +317,7 @@ def test_model_under_a_regular_file(tmp_path):
     afile = tmp_path / "afile"
     afile.write_text("keep me\n")
     dest = afile / "model.xml"
-    assert_user_error(tmp_path, ["model", "--out", dest], str(dest), "not writable")
+    assert_user_error(tmp_path, ["model", "--out", dest], str(dest), "afile' is a file, not a folder")
     assert afile.read_text() == "keep me\n"
 
 
@@ -338,7 +338,9 @@ def test_model_write_that_fails_past_the_folder_check(tmp_path, monkeypatch):
 
     monkeypatch.setattr(os, "fsync", full_disk)  # the partial file exists when the write fails
     dest = tmp_path / "m.xml"
-    assert_user_error(tmp_path, ["model", "--out", dest], str(dest), "No space left on device", "nothing was written")
+    assert_user_error(
+        tmp_path, ["model", "--out", dest], str(dest), "No space left on device", "the file was not written"
+    )
 
 
 def test_model_onto_a_pipe_is_refused_and_the_pipe_stays(tmp_path):
@@ -981,3 +983,67 @@ def test_find_trial_names_the_condition_when_two_match():
     with pytest.raises(PushRecoveryError, match="2 trials match .*give the condition SC"):
         find_trial([a, b], "S1/PH90_1")
     assert find_trial([a, b], "S1/1/PH90_1") is b and trial_id(b) == "S1/1/PH90_1"
+
+
+@pytest.mark.parametrize(
+    "argv,fragments",
+    [
+        # a range that starts below zero is the range's error, not argparse's "expected one argument"
+        (["sweep", "--forces", "60", "--durations", "-0.1:0.3:0.1"], ["sweep duration = -0.1 s is out of range"]),
+        (["sweep", "--forces", "-10:60:10", "--durations", "0.3"], ["sweep force = -10.0 N is out of range"]),
+        # a grid whose cells, not only its axes, are too many
+        (
+            ["sweep", "--forces", "0:5000:1", "--durations", "0.001:10:0.001"],
+            ["5001 forces x 10000 durations x 1 repeat(s) = 50010000 runs", "at most 1000000"],
+        ),
+        (["sweep", "--forces", "0:300:1e-320", "--durations", "0.3"], ["more than 10000 values"]),
+        # options that would be ignored
+        (
+            ["calibrate", "--names", "T", "--holdout", "DEL0696A", "--val-fraction", "0.5"],
+            ["--holdout DEL0696A", "--val-fraction 0.5 would be ignored"],
+        ),
+        (["calibrate", "--names", "T", "--scheduler", ""], ["--scheduler '': the address is empty"]),
+        (
+            ["calibrate", "--names", "T", "--optimizer", "cma", "--particles", "1"],
+            ["--particles 1: CMA-ES needs a population of at least 2"],
+        ),
+        (
+            ["simulate", "--force", "80", "--no-video", "--fps", "60"],
+            ["--fps 60 is the video's frame rate, but no video is written"],
+        ),
+        # a line break in a name stays on the error's one line
+        (["batch", "--pushes", "no\nsuch.csv"], ["cannot read pushes table", "no\\nsuch.csv"]),
+    ],
+    ids=[
+        "negative-range-start",
+        "negative-force-range",
+        "too-many-cells",
+        "tiny-step",
+        "holdout-and-fraction",
+        "empty-scheduler",
+        "cma-one-particle",
+        "fps-without-video",
+        "newline-in-name",
+    ],
+)
+def test_inputs_that_would_mislead_are_one_line_errors(tmp_path, argv, fragments):
+    assert_user_error(tmp_path, [*argv, "--out", tmp_path / "o", "--quiet"], *fragments)
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_variability_seed_without_noise_in_a_config_is_an_error(tmp_path):
+    """As --seed without noise on the command line: a [variability] seed (or noise_time)
+    with every noise 0 changes nothing."""
+    cfg = tmp_path / "c.toml"
+    cfg.write_text("[push]\nforce = 60.0\n[variability]\nseed = 3\n")
+    assert_user_error(
+        tmp_path,
+        ["simulate", "--config", cfg, "--out", tmp_path / "o", "--quiet"],
+        "seed = 3 in [variability] of",
+        "without noise",
+    )
+    cfg.write_text("[push]\nforce = 60.0\n[variability]\nseed = 3\nvelocity_noise = 0.01\n")
+    rc, _, err = run_cli(
+        ["simulate", "--config", cfg, *FAST, "--no-video", "--no-plots", "--out", tmp_path / "p", "--quiet"]
+    )
+    assert rc == 0, err

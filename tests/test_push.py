@@ -328,3 +328,29 @@ def test_missing_force_names_the_fields_and_the_flags(character):
 def test_a_sample_rate_that_is_not_positive_is_refused_with_any_profile(rate):
     with pytest.raises(PushRecoveryError, match="force sample rate"):
         PushConfig(force=10.0, sample_rate=rate)
+
+
+def test_force_file_baseline_noise_below_zero_is_taken_as_zero(tmp_path):
+    """A measured series dips a little below zero about its baseline (the shared trial's
+    force reaches -0.98 N after a 148 N peak): such samples count as 0 N, while a sample
+    below -2 % of the peak is a pull and is refused, naming its line."""
+    from pushrecovery.push.profile import NEGATIVE_NOISE
+
+    f = force_file(tmp_path, [-0.5, 0.2, 50.0, 100.0, 40.0, -1.9, 0.0])
+    np.testing.assert_array_equal(read_force_series(f, rate=200.0).values, [0, 0.2, 50, 100, 40, 0, 0])
+    g = force_file(tmp_path, [0.0, 50.0, 100.0, -2.1, 0.0], "pull.csv")
+    with pytest.raises(PushRecoveryError, match=r"line 4: force -2\.1 N is a pull") as exc:
+        read_force_series(g, rate=200.0)
+    assert str(g) in str(exc.value) and "\n" not in str(exc.value)
+    assert NEGATIVE_NOISE == 0.02
+    h = force_file(tmp_path, [0.0, -1.0, -3.0], "none.csv")
+    with pytest.raises(PushRecoveryError, match="need a positive peak"):
+        read_force_series(h, rate=200.0)
+
+
+def test_the_shared_measured_force_series_is_a_force_file():
+    """The data folder's trial_force.csv (one row, 200 Hz) is usable as --force-file as it is."""
+    from conftest import need_series
+
+    s = read_force_series(need_series() / "trial_force.csv", rate=200.0)
+    assert len(s.values) == 1074 and s.values.min() == 0.0 and 140.0 < s.peak < 160.0

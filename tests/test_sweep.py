@@ -366,7 +366,8 @@ def test_a_sweep_folder_of_a_version_without_a_new_parameter_resumes(tmp_path):
 
 
 def test_a_step_too_small_to_count_is_a_one_line_error():
-    with pytest.raises(PushRecoveryError, match="is not a range"):
+    # the count overflows: too many values (the step is > 0, so not "not a range")
+    with pytest.raises(PushRecoveryError, match="has more than 10000 values: at most 10000"):
         parse_range("0:5000:1e-320", "--forces")
     with pytest.raises(PushRecoveryError, match=r"has 1e\+300 values"):
         parse_range("0:1:1e-300", "--forces")

@@ -194,6 +194,14 @@ def test_row_with_missing_cells_and_empty_files(tmp_path):
         load_trials(tmp_path / "absent.csv")
 
 
+def test_missing_default_data_says_where_to_point(tmp_path, monkeypatch):
+    """No data at the default folder: the error names it and both ways to give another."""
+    monkeypatch.setenv("PUSHRECOVERY_DATA", str(tmp_path / "none"))
+    with pytest.raises(PushRecoveryError, match=r"no push-trial data at .*none.*\(\$PUSHRECOVERY_DATA\)") as exc:
+        load_trials()
+    assert "--trials" in str(exc.value) and "\n" not in str(exc.value)
+
+
 # ---------------------------------------------------------------- series
 
 

@@ -143,6 +143,15 @@ def load_scenario(
         for name, cls in _SECTIONS.items()
         if name != "push" or has_push
     }
+    file_var = data.get("variability", {})
+    if not objs["variability"].active:
+        # as --seed / --noise-time without noise on the command line: nothing they would change
+        for key in ("seed", "noise_time"):
+            if key in file_var:
+                raise PushRecoveryError(
+                    f"{key} = {short_repr(file_var[key])} in [variability]{where_file} without noise changes "
+                    "nothing: give velocity_noise, position_noise or torque_noise there (or the flags), or leave it out"
+                )
     controller = data.get("controller", "recovery")
     if not isinstance(controller, str):
         raise PushRecoveryError(f"controller{where_file} must be a string, got {controller!r}")

@@ -22,12 +22,20 @@ from pushrecovery.params import params_argument
 class _Parser(argparse.ArgumentParser):
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
-        # argparse takes -5 and -0.5 for values but -1e3 and -inf for options ("expected one
-        # argument"): every number is a value here (no option looks like one)
-        self._negative_number_matcher = re.compile(r"^-(\d+\.?\d*|\.\d+)(e[+-]?\d+)?$|^-(inf|infinity|nan)$", re.I)
+        # argparse takes -5 and -0.5 for values but -1e3, -inf and a range -0.1:0.3:0.1 for
+        # options ("expected one argument"): every number and range is a value here (no
+        # option looks like one)
+        num = r"(\d+\.?\d*|\.\d+)(e[+-]?\d+)?"
+        self._negative_number_matcher = re.compile(rf"^-{num}(:-?{num}){{0,2}}$|^-(inf|infinity|nan)$", re.I)
 
     def error(self, message: str):  # argparse's own errors: also one line, status 2
-        self.exit(2, f"pushrecovery: error: {message}\n")
+        self.exit(2, f"pushrecovery: error: {one_line(message)}\n")
+
+
+def one_line(message: str) -> str:
+    """``message`` on one line: a line break in a value given (a name, a path) shown as
+    ``\\n``, so that every error stays the one line the contract promises."""
+    return message.replace("\r", "\\r").replace("\n", "\\n")
 
 
 def _number(text: str) -> float:
@@ -397,7 +405,7 @@ def build_parser() -> argparse.ArgumentParser:
         "w_trajectory, w_onset, w_fall, w_rest; joint stage: w_angle, h_angle, w_effort, h_effort, w_fall)",
     )
     c.add_argument("--max-trials", type=int, default=10, help="trials drawn from the calibration subjects (default 10)")
-    c.add_argument("--val-fraction", type=float, default=0.3, help="fraction of subjects held out (default 0.3)")
+    c.add_argument("--val-fraction", type=float, default=None, help="fraction of subjects held out (default 0.3)")
     c.add_argument(
         "--holdout",
         help="subjects held out, comma-separated (instead of a seeded draw of --val-fraction of them)",
@@ -456,6 +464,11 @@ def _cmd_simulate(args) -> int:
     }
     scenario, output = load_scenario(args.config, overrides)
     _check_noise_given(args, scenario.variability)
+    if args.fps is not None and not output.video:
+        raise PushRecoveryError(
+            f"--fps {args.fps:g} is the video's frame rate, but no video is written (--no-video, or [output] "
+            "video = false): leave --fps out or write the video"
+        )
     if args.params:
         # over the scenario's [params]; 'uncalibrated' names the starting values, as for
         # sweep, validate and calibrate
@@ -582,7 +595,14 @@ def _cmd_sweep(args) -> int:
     csv_path = run_sweep(spec, out, workers=args.workers, progress=not args.quiet and sys.stderr.isatty())
     wall = time.perf_counter() - t0
     title = f"H = {args.height:.2f} m, m = {args.mass:.0f} kg, {args.angle:g} deg, {args.profile} push"
-    plot_balance_map(csv_path, out / "balance_map.png", title)
+    try:
+        plot_balance_map(csv_path, out / "balance_map.png", title)
+    except PushRecoveryError as exc:
+        # the cells are done and kept: the same command finds them all and only draws the map
+        raise PushRecoveryError(
+            f"{exc}; the sweep's cells are complete in {csv_path}: the same command draws the map again "
+            "without re-running them"
+        ) from None
     if not args.quiet:
         print(
             f"{len(spec.cells())} runs, {wall:.1f} s with {args.workers} worker(s); wrote {csv_path} and "
@@ -779,13 +799,22 @@ def _cmd_calibrate(args) -> int:
     for v, what in ((args.particles, "--particles"), (args.iters, "--iters"), (args.max_trials, "--max-trials")):
         if v < 1:
             raise PushRecoveryError(f"{what} {v}: must be at least 1")
+    if args.optimizer == "cma" and args.particles < 2:
+        raise PushRecoveryError(f"--particles {args.particles}: CMA-ES needs a population of at least 2")
+    if args.holdout is not None and args.val_fraction is not None:
+        raise PushRecoveryError(
+            f"--holdout {args.holdout} names the held-out subjects: --val-fraction {args.val_fraction:g} would be "
+            "ignored; give one of them"
+        )
+    if args.scheduler is not None and not args.scheduler.strip():
+        raise PushRecoveryError("--scheduler '': the address is empty (give HOST:PORT, or leave the option out)")
     path = Path(args.trials) if args.trials else default_data_dir()
     trials, _ = _load_table(args, path, "used")
     trials = attach_series(trials, path)
     if args.holdout is not None:
         cal, val = _holdout_split(trials, args.holdout, path)
     else:
-        cal, val = subject_split(trials, args.val_fraction, seed=args.seed)
+        cal, val = subject_split(trials, 0.3 if args.val_fraction is None else args.val_fraction, seed=args.seed)
     pool = [t for t in cal if t.angle in angles]
     if not pool:
         raise PushRecoveryError(f"no calibration trial at angles {sorted(angles)}")
@@ -904,7 +933,12 @@ def _cmd_model(args) -> int:
     except OSError as exc:  # a name too long
         raise PushRecoveryError(f"cannot write model file {str(out)[:80]!r}: {exc.strerror or exc}") from None
     if not usable:
-        raise PushRecoveryError(f"cannot write model file {str(out)!r}: its folder is missing or not writable")
+        why = (
+            f"{str(parent)!r} is a file, not a folder"
+            if parent.exists() and not parent.is_dir()
+            else f"its folder {str(parent)!r} is not writable"
+        )
+        raise PushRecoveryError(f"cannot write model file {str(out)!r}: {why}")
     write_file_atomic(out, model_xml(body).encode(), "model file")
     print(f"wrote {out}")
     return 0
@@ -972,7 +1006,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "calibrate":
             return _cmd_calibrate(args)
     except PushRecoveryError as exc:
-        print(f"pushrecovery: error: {exc}", file=sys.stderr)
+        print(f"pushrecovery: error: {one_line(str(exc))}", file=sys.stderr)
         return 2
     except Terminated:
         print("pushrecovery: terminated", file=sys.stderr)

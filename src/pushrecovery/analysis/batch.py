@@ -8,7 +8,8 @@ left out, or an empty cell, takes ``pushrecovery simulate``'s default):
 ``id``                  a label of the row, copied to the results
 ``height``, ``mass``    the body [m], [kg] (1.70, 70)
 ``friction``            foot-floor friction coefficient (0.8)
-``force`` / ``impulse`` peak force [N] or impulse [N·s] of the push (one per row; neither: no push)
+``force`` / ``impulse`` peak force [N] or impulse [N·s] of the push (one per row; neither, with no
+                        other push column either: no push)
 ``duration``            push duration [s] (0.4)
 ``angle``               push direction [deg], 90 from behind (90)
 ``start``               push onset [s] (1.0)
@@ -47,7 +48,7 @@ from pathlib import Path
 from pushrecovery.body.model import BodyConfig
 from pushrecovery.errors import PushRecoveryError, check_choice
 from pushrecovery.params import ModelParams, default_params
-from pushrecovery.push.push import PushConfig
+from pushrecovery.push.push import DEFAULT_DURATION, PushConfig
 from pushrecovery.sim.variability import Variability
 
 #: the columns a pushes table may have, and how each is read
@@ -102,7 +103,7 @@ class BatchRow:
     row: int
     cells: dict
     body: BodyConfig
-    push: PushConfig
+    push: PushConfig | None  # None: no push (no force or impulse given)
     seed: int | None
 
 
@@ -178,7 +179,17 @@ def _batch_row(path: Path, i: int, given: dict, v: dict) -> BatchRow:
         body = BodyConfig(
             **{k: v[k] for k in ("height", "mass", "friction") if k in v},
         )
-        push = PushConfig(**{_PUSH_FIELDS[k]: v[k] for k in _PUSH_FIELDS if k in v})
+        given_push = {_PUSH_FIELDS[k]: v[k] for k in _PUSH_FIELDS if k in v}
+        if "force" in v or "impulse" in v:
+            push = PushConfig(**given_push)
+        elif given_push:
+            # as simulate: no force or impulse is no push, so its other columns would be ignored
+            col = next(k for k in _PUSH_FIELDS if k in v)
+            raise PushRecoveryError(
+                f"column {col!r} given without a force or impulse; give one (0 for no push) or leave the row's push empty"
+            )
+        else:
+            push = None  # simulate's default: no push
     except PushRecoveryError as exc:
         raise PushRecoveryError(f"{path}: row {i}: {exc}") from None
     return BatchRow(i, given, body, push, v.get("seed"))
@@ -223,7 +234,7 @@ def batch_spec(path, params=None, variability=None, sim_duration=None) -> BatchS
             f"{path}: row {seeded[0]}, column seed: a seed without noise changes nothing; give --velocity-noise, "
             "--position-noise or --torque-noise"
         )
-    return BatchSpec(
+    spec = BatchSpec(
         tuple(rows),
         tuple(header),
         hashlib.sha256(data).hexdigest(),
@@ -232,13 +243,45 @@ def batch_spec(path, params=None, variability=None, sim_duration=None) -> BatchS
         variability,
         sim_duration,
     )
+    _check_pushes(spec)
+    return spec
+
+
+def _check_pushes(spec: BatchSpec) -> None:
+    """What only the run would find wrong with a row's push, found before anything runs
+    and named by file and row: a push outside the run or inside its settle phase, an
+    unknown pushed body, a point of application off that body (its geometry: one model per
+    body that has such a row)."""
+    from pushrecovery.body import names
+    from pushrecovery.body.character import make_character
+    from pushrecovery.push.push import resolve_push
+    from pushrecovery.sim.simulation import check_push_window
+
+    characters: dict = {}
+    for r in spec.rows:
+        p = r.push
+        if p is None:
+            continue
+        try:
+            if p.body not in names.BODIES:
+                raise PushRecoveryError(f"unknown body {p.body!r}: allowed are {', '.join(names.BODIES)}")
+            dur = p.duration if p.duration is not None else DEFAULT_DURATION
+            check_push_window(p.start, p.start + dur, _sim_of(spec, p))
+            if p.point_height is not None:
+                ch = characters.get(r.body) or characters.setdefault(r.body, make_character(r.body))
+                resolve_push(p, ch, gain=spec.params.a_PUSH)
+        except PushRecoveryError as exc:
+            raise PushRecoveryError(f"{spec.source}: row {r.row}: {exc}") from None
 
 
 def _sim_of(spec: BatchSpec, push: PushConfig):
     from pushrecovery.sim.config import SimConfig
 
-    dur = push.duration if push.duration is not None else 0.4
-    length = spec.sim_duration if spec.sim_duration is not None else max(5.0, push.start + dur + SETTLE_AFTER)
+    if push is None:
+        length = spec.sim_duration if spec.sim_duration is not None else 5.0
+    else:
+        dur = push.duration if push.duration is not None else DEFAULT_DURATION
+        length = spec.sim_duration if spec.sim_duration is not None else max(5.0, push.start + dur + SETTLE_AFTER)
     return SimConfig(duration=length, stop_after_rest=1.0, after_fall=0.5, tick_means=False)
 
 

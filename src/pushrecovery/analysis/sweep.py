@@ -49,6 +49,8 @@ COLUMNS = (
 
 #: most values one axis of a sweep may have (a larger grid is a typo, not a study)
 MAX_RANGE_VALUES = 10_000
+#: most runs a sweep may have: forces x durations x repeats (the most rows of a batch table)
+MAX_RUNS = 1_000_000
 
 
 def parse_range(text: str, name: str) -> list[float]:
@@ -79,7 +81,12 @@ def parse_range(text: str, name: str) -> list[float]:
         return vals
     except PushRecoveryError:
         raise
-    except (ValueError, OverflowError):  # OverflowError: a step so small the count is infinite
+    except OverflowError:  # a step so small the count is infinite
+        raise PushRecoveryError(
+            f"{name} {text!r} has more than {MAX_RANGE_VALUES} values: at most {MAX_RANGE_VALUES} "
+            "(a larger step, or a shorter range)"
+        ) from None
+    except ValueError:
         raise PushRecoveryError(
             f"{name} {text!r} is not a range: give start:stop:step with step > 0 and stop >= start, "
             "or a comma-separated list of numbers"
@@ -110,6 +117,12 @@ class SweepSpec:
             check_range("sweep duration", d, 0.0, 60.0, unit="s", lo_open=True)
         if not self.forces or not self.durations:
             raise PushRecoveryError("a sweep needs at least one force and one duration")
+        n = len(self.forces) * len(self.durations) * self.repeats
+        if n > MAX_RUNS:
+            raise PushRecoveryError(
+                f"the sweep has {len(self.forces)} forces x {len(self.durations)} durations x {self.repeats} "
+                f"repeat(s) = {n} runs: at most {MAX_RUNS} (a coarser grid, or fewer repeats)"
+            )
 
     def cells(self) -> list[tuple[float, float, int]]:
         """(force, duration, seed) of every run."""

@@ -300,6 +300,12 @@ def load_trials(path: str | Path | None = None, strict: bool = True):
     if path is not None and not isinstance(path, str | os.PathLike):
         raise PushRecoveryError(f"load_trials needs a trial table or its folder, got {path!r}")
     p = Path(path) if path is not None else default_data_dir()
+    if not p.exists() and (path is None or p == default_data_dir()):
+        where = "$PUSHRECOVERY_DATA" if os.environ.get("PUSHRECOVERY_DATA") else "the default folder"
+        raise PushRecoveryError(
+            f"no push-trial data at {str(p)!r} ({where}): set $PUSHRECOVERY_DATA to the folder holding "
+            f"{TRIALS_FILE}, or give its path with --trials"
+        )
     if p.is_dir():
         p = p / TRIALS_FILE
     text = _read_text(p, "trial table")

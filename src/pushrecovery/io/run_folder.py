@@ -318,7 +318,7 @@ def write_file_atomic(path: Path, data: bytes, what: str = "file") -> None:
             with contextlib.suppress(OSError):
                 os.unlink(tmp)
         if isinstance(exc, OSError):
-            kept = "the previous one is unchanged" if path.exists() else "nothing was written"
+            kept = "the previous one is unchanged" if path.exists() else "the file was not written"
             raise PushRecoveryError(f"cannot write {what} {str(path)!r}: {exc.strerror or exc}; {kept}") from None
         raise
 

@@ -128,6 +128,11 @@ class ForceSeries:
         return Profile("file", self.values / self.peak)
 
 
+#: negative force samples down to this fraction of a force file's peak are sensor noise
+#: about zero (clipped to 0); below it a sample is refused as a pull
+NEGATIVE_NOISE = 0.02
+
+
 def read_force_series(path: str | Path, rate: float) -> ForceSeries:
     """Read a CSV of force values [N], one per sample: one value per line, or one row.
 
@@ -136,8 +141,9 @@ def read_force_series(path: str | Path, rate: float) -> ForceSeries:
     rows with more than one value in a row (a time column, say) is refused: give the
     forces alone and their rate. Raises :class:`PushRecoveryError` naming the file, line
     and value on any malformed content (also a file that is not UTF-8 text), and when the
-    series has fewer than 2 samples, a negative, NaN or infinite value, or no positive
-    value.
+    series has fewer than 2 samples, a NaN or infinite value, no positive value, or a value
+    below -:data:`NEGATIVE_NOISE` times its peak (a pull). Negative values above that are a
+    measured series' baseline noise and are taken as 0.
     """
     from pushrecovery.errors import check_range
 
@@ -178,7 +184,7 @@ def read_force_series(path: str | Path, rate: float) -> ForceSeries:
                 raise PushRecoveryError(
                     f"{p}: line {ln}: {cell!r} is not a number (expected one force value in N per sample)"
                 ) from None
-            if not math.isfinite(v) or v < 0:
+            if not math.isfinite(v):
                 raise PushRecoveryError(f"{p}: line {ln}: force {cell!r} must be a finite value >= 0 N")
             vals.append(v)
             lines.append(ln)
@@ -186,8 +192,17 @@ def read_force_series(path: str | Path, rate: float) -> ForceSeries:
         raise PushRecoveryError(f"{p}: holds {len(vals)} force sample(s): need at least 2")
     arr = np.array(vals)
     if arr.max() <= 0:
-        raise PushRecoveryError(f"{p}: every force sample is 0: need a positive peak")
-    return ForceSeries(arr, float(rate), str(p), tuple(lines))
+        raise PushRecoveryError(f"{p}: every force sample is 0 or less: need a positive peak")
+    # a push cannot pull: a measured series' baseline noise below zero (the shared trial's
+    # force dips to -0.98 N after its 148 N peak) is clipped to 0, a real pull refused
+    floor = -NEGATIVE_NOISE * float(arr.max())
+    bad = int(np.argmax(arr < floor)) if (arr < floor).any() else None
+    if bad is not None:
+        raise PushRecoveryError(
+            f"{p}: line {lines[bad]}: force {vals[bad]:g} N is a pull: a push is >= 0 N (samples down to "
+            f"-{NEGATIVE_NOISE:.0%} of the series' peak, {floor:.3g} N here, count as sensor noise and are taken as 0)"
+        )
+    return ForceSeries(np.clip(arr, 0.0, None), float(rate), str(p), tuple(lines))
 
 
 def _is_number(cell: str) -> bool:

@@ -69,6 +69,25 @@ class RunEvents:
     foot_friction: float | None = None
 
 
+def check_push_window(start: float, end: float, config) -> None:
+    """Raise :class:`PushRecoveryError` unless a push from ``start`` to ``end`` [s] lies
+    within the run of ``config`` (a :class:`SimConfig`) and after its settle phase."""
+    if start >= config.duration:
+        raise PushRecoveryError(
+            f"push start {start:g} s is at or after the end of the run ({config.duration:g} s): "
+            "lengthen the run (--sim-duration) or start the push earlier"
+        )
+    if end > config.duration + 1e-12:
+        raise PushRecoveryError(
+            f"push ends at {end:g} s, after the end of the run ({config.duration:g} s): "
+            "shorten the push or lengthen the run"
+        )
+    if start < config.settle:
+        raise PushRecoveryError(
+            f"push start {start:g} s is inside the settle phase: must be at least {config.settle:g} s"
+        )
+
+
 class Simulation:
     """Runs ``controller`` on ``character`` under an optional ``push``.
 
@@ -111,19 +130,7 @@ class Simulation:
             )
 
         if push is not None:
-            if push.start >= config.duration:
-                raise PushRecoveryError(
-                    f"push start {push.start:g} s is after the end of the run ({config.duration:g} s)"
-                )
-            if push.end > config.duration + 1e-12:
-                raise PushRecoveryError(
-                    f"push ends at {push.end:g} s, after the end of the run ({config.duration:g} s): "
-                    "shorten the push or lengthen the run"
-                )
-            if push.start < config.settle:
-                raise PushRecoveryError(
-                    f"push start {push.start:g} s is inside the settle phase: must be at least {config.settle:g} s"
-                )
+            check_push_window(push.start, push.end, config)
 
     def run(self, data: mujoco.MjData | None = None) -> tuple[Recording, RunEvents]:
         """Simulate ``config.duration`` seconds from quiet standing (or from ``data``)."""
