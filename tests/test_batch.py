@@ -82,21 +82,23 @@ def test_another_table_in_the_same_folder_is_an_error(tmp_path):
         ("height,weight\n1.7,70\n", "unknown column 'weight'; the columns are id, height"),
         ("height,height\n1.7,1.8\n", "column 'height' appears twice"),
         ("height,mass\n", "a header but no rows"),
-        ("height,mass\n1.7\n", "row 1: 1 cells under a header of 2 columns"),
-        ("height,force\n1.7,lots\n", "row 1, column force: 'lots' is not a number"),
-        ("height,force\n1.7,nan\n", "row 1, column force: 'nan' must be a finite number"),
-        ("height,force\n1.7,80\n3.0,80\n", "row 2: height = 3.0 m is out of range"),
-        ("force,impulse\n80,20\n", "row 1: give force or impulse, not both"),
-        ("force,profile\n80,square\n", "row 1: unknown profile 'square'"),
-        ("force,duration\n80,-0.2\n", "row 1: push duration = -0.2 s is out of range"),
-        ("force,seed\n80,1.5\n", "row 1, column seed: '1.5' is not an integer"),
-        ("force,seed\n80,\n80,3\n", "row 2, column seed: a seed without noise changes nothing"),
-        ("force,angle\n80,90\n,45\n", "row 2: column 'angle' given without a force or impulse"),
-        ("height,duration\n1.7,0.5\n", "row 1: column 'duration' given without a force or impulse"),
+        ("height,mass\n1.7\n", "row 1 (line 2): 1 cells under a header of 2 columns"),
+        ("height,force\n1.7,lots\n", "row 1 (line 2), column force: 'lots' is not a number"),
+        ("height,force\n1.7,nan\n", "row 1 (line 2), column force: 'nan' must be a finite number"),
+        ("height,force\n1.7,80\n3.0,80\n", "row 2 (line 3): height = 3.0 m is out of range"),
+        ("force,impulse\n80,20\n", "row 1 (line 2): give force or impulse, not both"),
+        ("force,profile\n80,square\n", "row 1 (line 2): unknown profile 'square'"),
+        ("force,duration\n80,-0.2\n", "row 1 (line 2): push duration = -0.2 s is out of range"),
+        ("force,seed\n80,1.5\n", "row 1 (line 2), column seed: '1.5' is not an integer"),
+        ("force,seed\n80,\n80,3\n", "row 2 (line 3), column seed: a seed without noise changes nothing"),
+        ("force,angle\n80,90\n,45\n", "row 2 (line 3): column 'angle' given without a force or impulse"),
+        ("height,duration\n1.7,0.5\n", "row 1 (line 2): column 'duration' given without a force or impulse"),
         # found before the run too, though only a model or the run's clock can tell
-        ("force,push_body\n80,thorax\n80,nose\n", "row 2: unknown body 'nose': allowed are pelvis"),
-        ("force,start\n80,1\n80,0.2\n", "row 2: push start 0.2 s is inside the settle phase"),
-        ("force,push_height\n80,1.3\n80,5\n", "row 2: push point height 5 m is outside the thorax"),
+        ("force,push_body\n80,thorax\n80,nose\n", "row 2 (line 3): unknown body 'nose': allowed are pelvis"),
+        ("force,start\n80,1\n80,0.2\n", "row 2 (line 3): push start 0.2 s is inside the settle phase"),
+        ("force,push_height\n80,1.3\n80,5\n", "row 2 (line 3): push point height 5 m is outside the thorax"),
+        # blank lines are skipped: the data row counts rows, the line counts lines
+        ("force\n80\n\n\n80\nlots\n", "row 3 (line 6), column force: 'lots' is not a number"),
     ],
 )
 def test_malformed_tables_are_one_line_errors_and_write_nothing(tmp_path, text, fragment):
@@ -120,7 +122,7 @@ def test_columns_left_out_take_simulates_defaults(tmp_path):
         batch_spec(_table(tmp_path, "force\n80\n"), sim_duration=-1.0)
     # a --sim-duration that ends the runs before a row's push is that row's error
     with pytest.raises(
-        PushRecoveryError, match=r"row 2: push start 1\.5 s is at or after the end of the run \(1\.2 s\)"
+        PushRecoveryError, match=r"row 2 \(line 3\): push start 1\.5 s is at or after the end of the run \(1\.2 s\)"
     ):
         batch_spec(_table(tmp_path, "force,start\n80,0.6\n80,1.5\n"), sim_duration=1.2)
 

@@ -105,20 +105,21 @@ class BatchRow:
     body: BodyConfig
     push: PushConfig | None  # None: no push (no force or impulse given)
     seed: int | None
+    line: int = 0  # its line in the file (blank lines count), for messages; 0: not known
 
 
-def _value(path: Path, row: int, col: str, text: str):
+def _value(path: Path, row: str, col: str, text: str):
     if col in _TEXT:
         return text
     try:
         x = int(text) if col == "seed" else float(text)
     except ValueError:
         kind = "an integer" if col == "seed" else "a number"
-        raise PushRecoveryError(f"{path}: row {row}, column {col}: {text!r} is not {kind}") from None
+        raise PushRecoveryError(f"{path}: {row}, column {col}: {text!r} is not {kind}") from None
     if col != "seed" and not math.isfinite(x):
-        raise PushRecoveryError(f"{path}: row {row}, column {col}: {text!r} must be a finite number")
+        raise PushRecoveryError(f"{path}: {row}, column {col}: {text!r} must be a finite number")
     if col == "seed" and not 0 <= x < 2**32:
-        raise PushRecoveryError(f"{path}: row {row}, column seed: {x} must be an integer from 0 to 4294967295")
+        raise PushRecoveryError(f"{path}: {row}, column seed: {x} must be an integer from 0 to 4294967295")
     return x
 
 
@@ -139,7 +140,8 @@ def read_pushes(path: str | Path) -> tuple[list[BatchRow], list[str], bytes]:
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError:
         raise PushRecoveryError(f"{path}: not a UTF-8 text table") from None
-    lines = [ln for ln in text.splitlines() if ln.strip()]
+    numbered = [(n, ln) for n, ln in enumerate(text.splitlines(), start=1) if ln.strip()]
+    lines = [ln for _, ln in numbered]
     if not lines:
         raise PushRecoveryError(f"{path}: the file is empty (expected a header row, e.g. height,mass,force,duration)")
     if "," not in lines[0]:
@@ -160,17 +162,25 @@ def read_pushes(path: str | Path) -> tuple[list[BatchRow], list[str], bytes]:
     for i, cells in enumerate(reader, start=1):
         if i > MAX_ROWS:
             raise PushRecoveryError(f"{path}: more than {MAX_ROWS} rows")
+        # one CSV row per non-blank line (no cell of this table holds a line break)
+        line = numbered[i][0] if i < len(numbered) else 0
+        where = _row_label(i, line)
         if len(cells) != len(header):
-            raise PushRecoveryError(f"{path}: row {i}: {len(cells)} cells under a header of {len(header)} columns")
+            raise PushRecoveryError(f"{path}: {where}: {len(cells)} cells under a header of {len(header)} columns")
         given = {h: c.strip() for h, c in zip(header, cells, strict=True)}
-        v = {h: _value(path, i, h, c) for h, c in given.items() if c != ""}
-        rows.append(_batch_row(path, i, given, v))
+        v = {h: _value(path, where, h, c) for h, c in given.items() if c != ""}
+        rows.append(_batch_row(path, i, given, v, line))
     if not rows:
         raise PushRecoveryError(f"{path}: the table has a header but no rows")
     return rows, header, data
 
 
-def _batch_row(path: Path, i: int, given: dict, v: dict) -> BatchRow:
+def _row_label(row: int, line: int) -> str:
+    """'row 3 (line 5)': the data row (batch.csv's ``row``) and its line in the file."""
+    return f"row {row} (line {line})" if line else f"row {row}"
+
+
+def _batch_row(path: Path, i: int, given: dict, v: dict, line: int = 0) -> BatchRow:
     try:
         if "profile" in v:
             check_choice("profile", v["profile"], ("rectangle", "triangle", "half-sine", "power-sine"))
@@ -191,8 +201,8 @@ def _batch_row(path: Path, i: int, given: dict, v: dict) -> BatchRow:
         else:
             push = None  # simulate's default: no push
     except PushRecoveryError as exc:
-        raise PushRecoveryError(f"{path}: row {i}: {exc}") from None
-    return BatchRow(i, given, body, push, v.get("seed"))
+        raise PushRecoveryError(f"{path}: {_row_label(i, line)}: {exc}") from None
+    return BatchRow(i, given, body, push, v.get("seed"), line)
 
 
 @dataclass(frozen=True)
@@ -228,10 +238,11 @@ def batch_spec(path, params=None, variability=None, sim_duration=None) -> BatchS
     if sim_duration is not None and not (math.isfinite(sim_duration) and sim_duration > 0):
         raise PushRecoveryError(f"sim duration = {sim_duration}: must be a positive number of seconds")
     variability = variability if variability is not None else Variability()
-    seeded = [r.row for r in rows if r.seed is not None]
+    seeded = [r for r in rows if r.seed is not None]
     if seeded and not variability.active:
         raise PushRecoveryError(
-            f"{path}: row {seeded[0]}, column seed: a seed without noise changes nothing; give --velocity-noise, "
+            f"{path}: {_row_label(seeded[0].row, seeded[0].line)}, column seed: a seed without noise changes "
+            "nothing; give --velocity-noise, "
             "--position-noise or --torque-noise"
         )
     spec = BatchSpec(
@@ -271,7 +282,7 @@ def _check_pushes(spec: BatchSpec) -> None:
                 ch = characters.get(r.body) or characters.setdefault(r.body, make_character(r.body))
                 resolve_push(p, ch, gain=spec.params.a_PUSH)
         except PushRecoveryError as exc:
-            raise PushRecoveryError(f"{spec.source}: row {r.row}: {exc}") from None
+            raise PushRecoveryError(f"{spec.source}: {_row_label(r.row, r.line)}: {exc}") from None
 
 
 def _sim_of(spec: BatchSpec, push: PushConfig):
