@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -88,3 +89,49 @@ def test_measures_zero_velocity():
 def test_measures_without_support():
     bm = balance_measures(np.zeros((0, 2)), np.array([0.5, 0.5]), np.array([0.1, 0.0]), omega0=3.0)
     assert bm.ttbos == -math.inf and not bm.inside
+
+
+def test_a_polygon_in_any_vertex_order_is_its_convex_hull():
+    """Given without edges, the support is the hull of the vertices: a clockwise square
+    holds its centre, and points on one line or one point repeated are no support."""
+    from pushrecovery.balance.readouts import omega0
+
+    w = omega0(1.0)
+    cw = balance_measures(SQUARE[::-1], np.array([0.5, 0.5]), np.array([0.2, 0.0]), w)
+    ccw = balance_measures(SQUARE, np.array([0.5, 0.5]), np.array([0.2, 0.0]), w)
+    assert cw.inside and cw.dtb == pytest.approx(ccw.dtb) == pytest.approx(0.5)
+    for degenerate in (np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]]), np.zeros((3, 2))):
+        bm = balance_measures(degenerate, np.array([5.0, 0.0]), np.array([1.0, 0.0]), w)
+        assert not bm.inside and bm.dtb == -math.inf
+
+
+@pytest.mark.parametrize(
+    "args,fragment",
+    [
+        ((SQUARE, [0.5, 0.5], [0.2, 0.0], 0.0), "omega0 = 0.0 1/s is out of range"),
+        ((SQUARE, [0.5, 0.5], [0.2, 0.0], -3.0), "omega0 = -3.0 1/s is out of range"),
+        ((SQUARE, [0.5, 0.5], [0.2, 0.0], math.nan), "omega0 must be a finite number"),
+        ((SQUARE, [math.nan, 0.5], [0.2, 0.0], 3.0), "the CoM must be finite"),
+        ((SQUARE, [0.5], [0.2, 0.0], 3.0), "the CoM must be finite"),
+        ((SQUARE, [0.5, 0.5], [math.inf, 0.0], 3.0), "the CoM velocity must be finite"),
+        ((np.array([[0.0, 0.0, 0.0], [1.0, 1.0, 1.0]]), [0.5, 0.5], [0.2, 0.0], 3.0), "an (n, 2) array"),
+        ((np.array([[0.0, 0.0], [1.0, 0.0], [math.nan, 1.0]]), [0.5, 0.5], [0.2, 0.0], 3.0), "must be finite"),
+    ],
+)
+def test_balance_measures_refuse_what_has_no_answer(args, fragment):
+    from pushrecovery.errors import PushRecoveryError
+
+    with pytest.raises(PushRecoveryError, match=re.escape(fragment)):
+        balance_measures(np.asarray(args[0], float), np.asarray(args[1], float), np.asarray(args[2], float), args[3])
+
+
+def test_omega0_needs_a_positive_leg_length():
+    from pushrecovery.balance.readouts import omega0, xcom
+    from pushrecovery.errors import PushRecoveryError
+
+    assert omega0(9.81 / 4.0) == pytest.approx(2.0)
+    for bad in (0.0, -1.0, math.inf):
+        with pytest.raises(PushRecoveryError, match="leg length"):
+            omega0(bad)
+    with pytest.raises(PushRecoveryError, match="leg length = 0.0 m"):
+        xcom([0.0, 0.0, 1.0], [1.0, 0.0, 0.0], 0.0)

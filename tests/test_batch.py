@@ -9,7 +9,7 @@ import pytest
 
 from conftest import run_cli
 from pushrecovery import BodyConfig, PushConfig, Scenario, SimConfig, simulate
-from pushrecovery.analysis.batch import INPUT_COLUMNS, RESULT_COLUMNS, batch_spec, read_pushes
+from pushrecovery.analysis.batch import INPUT_COLUMNS, RESULT_COLUMNS, batch_spec, read_pushes, run_batch
 from pushrecovery.errors import PushRecoveryError
 
 # two bodies, short pushes (quick runs); row 2 gives its push as an impulse
@@ -169,3 +169,22 @@ def test_the_api_defaults_to_the_shipped_parameters(tmp_path):
     assert default_params() != uncalibrated_params()
     assert batch_spec(_table(tmp_path, "force\n80\n")).params == default_params()
     assert SweepSpec(forces=(0.0,), durations=(0.2,)).params == default_params()
+
+
+def test_batch_spec_and_run_batch_check_their_arguments(tmp_path):
+    table = _table(tmp_path, "force,duration\n20,0.2\n")
+    for kw, fragment in (
+        (dict(sim_duration="5"), "sim duration must be a number"),
+        (dict(params="x"), "batch params must be a ModelParams"),
+        (dict(variability={"velocity_noise": 0.1}), "batch variability must be a Variability"),
+    ):
+        with pytest.raises(PushRecoveryError, match=fragment):
+            batch_spec(table, **kw)
+    with pytest.raises(PushRecoveryError, match="needs the path of a pushes table"):
+        batch_spec(None)
+    spec = batch_spec(table)
+    with pytest.raises(PushRecoveryError, match=r"workers = '1': must be an integer >= 1"):
+        run_batch(spec, str(tmp_path / "b"), workers="1", progress=False)
+    with pytest.raises(PushRecoveryError, match="run_batch's spec must be a BatchSpec"):
+        run_batch("pushes.csv", str(tmp_path / "b"), progress=False)
+    assert run_batch(spec, str(tmp_path / "b"), workers=1, progress=False) == tmp_path / "b" / "batch.csv"

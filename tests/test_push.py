@@ -354,3 +354,21 @@ def test_the_shared_measured_force_series_is_a_force_file():
 
     s = read_force_series(need_series() / "trial_force.csv", rate=200.0)
     assert len(s.values) == 1074 and s.values.min() == 0.0 and 140.0 < s.peak < 160.0
+
+
+def test_resolve_push_checks_its_gain_and_arguments(character):
+    """The push gain a_PUSH multiplies the force: within its bounds (0.2-3), never a pull."""
+    p = PushConfig(force=100.0, duration=0.3)
+    assert resolve_push(p, character, gain=1.5).peak == pytest.approx(150.0)
+    for gain, fragment in (
+        (-1.0, "push gain = -1.0 is out of range"),
+        (float("nan"), "push gain must be a finite"),
+        (100.0, "push gain = 100.0 is out of range"),
+        ("2", "push gain must be a number"),
+    ):
+        with pytest.raises(PushRecoveryError, match=fragment):
+            resolve_push(p, character, gain=gain)
+    with pytest.raises(PushRecoveryError, match="resolve_push's push must be a PushConfig"):
+        resolve_push("x", character)
+    with pytest.raises(PushRecoveryError, match="resolve_push needs a Character"):
+        resolve_push(p, "x")

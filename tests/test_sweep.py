@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import re
 
 import pytest
 
@@ -371,3 +372,38 @@ def test_a_step_too_small_to_count_is_a_one_line_error():
         parse_range("0:5000:1e-320", "--forces")
     with pytest.raises(PushRecoveryError, match=r"has 1e\+300 values"):
         parse_range("0:1:1e-300", "--forces")
+
+
+@pytest.mark.parametrize(
+    "kw,fragment",
+    [
+        (dict(forces=("100",), durations=(0.3,)), "sweep force must be a number, got '100'"),
+        (dict(forces="60", durations=(0.3,)), "sweep forces must be a sequence of numbers"),
+        (dict(forces=100, durations=(0.3,)), "sweep forces must be a sequence of numbers"),
+        (dict(forces=(True,), durations=(0.3,)), "sweep force must be a number, got True"),
+        (dict(forces=(100.0,), durations=(0.3,), angle="90"), "sweep angle must be a number"),
+        (dict(forces=(100.0,), durations=(0.3,), profile="file"), "unknown sweep profile 'file'"),
+        (dict(forces=(100.0,), durations=(0.3,), start=0.1), "sweep start 0.1 s is inside the settle phase"),
+        (dict(forces=(100.0,), durations=(0.3,), settle_after=float("nan")), "sweep settle_after must be a finite"),
+        (dict(forces=(100.0,), durations=(0.3,), settle_after=-10.0), "sweep settle_after = -10.0 s is out of range"),
+        (dict(forces=(100.0, 100.0), durations=(0.3,)), "sweep force 100 is given twice"),
+        (dict(forces=(100.0,), durations=(0.3,), body="x"), "sweep body must be a BodyConfig"),
+        (dict(forces=(100.0,), durations=(0.3,), variability=None), "sweep variability must be a Variability"),
+    ],
+)
+def test_a_sweep_spec_checks_its_fields(kw, fragment):
+    with pytest.raises(PushRecoveryError, match=re.escape(fragment)):
+        SweepSpec(**kw)
+
+
+def test_a_sweep_spec_takes_any_sequence_and_run_sweep_a_str_folder(tmp_path):
+    import numpy as np
+
+    spec = SweepSpec(np.array([20.0]), [0.2], settle_after=0.5)
+    assert spec.forces == (20.0,) and spec.durations == (0.2,) and hash(spec) is not None
+    for workers in ("1", 1.5, 0, True):
+        with pytest.raises(PushRecoveryError, match="workers = .*: must be an integer >= 1"):
+            run_sweep(spec, str(tmp_path / "s"), workers=workers, progress=False)
+    with pytest.raises(PushRecoveryError, match="output folder must be a path"):
+        run_sweep(spec, 5, progress=False)
+    assert run_sweep(spec, str(tmp_path / "s"), workers=1, progress=False) == tmp_path / "s" / "sweep.csv"

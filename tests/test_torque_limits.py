@@ -279,3 +279,33 @@ def test_plot_torque_surface(tmp_path):
     assert png.read_bytes()[:8] == PNG_MAGIC
     png2 = plot_torque_surface("ankle_dorsiflexion", M, H, tmp_path / "bare.png")
     assert png2.read_bytes()[:8] == PNG_MAGIC
+
+
+@pytest.mark.parametrize(
+    "theta,omega,fragment",
+    [
+        (0.5, math.inf, "angular velocity must be finite"),
+        (math.nan, 0.0, "joint angle must be finite"),
+        ("abc", 0.0, "joint angle must be numbers"),
+        ([0.1, 0.2, 0.3], [0.0, 1.0], "do not broadcast"),
+    ],
+)
+def test_the_limit_formula_refuses_what_has_no_value(theta, omega, fragment):
+    with pytest.raises(PushRecoveryError, match=fragment):
+        anderson_limit("knee_extension", theta, omega, 70.0, 1.70)
+    with pytest.raises(PushRecoveryError, match="mass must be a number"):
+        anderson_limit("knee_extension", 0.5, 0.0, "70", 1.70)
+
+
+def test_a_recordings_time_axis_must_increase_and_a_diverged_sample_is_outside():
+    n = 5
+    q, tau = np.zeros((n, len(DOF_NAMES))), np.full((n, len(DOF_NAMES)), -10.0)
+    for t in (np.zeros(n), -np.arange(n) * 0.005, np.array([0.0, 0.005, np.nan, 0.015, 0.02])):
+        with pytest.raises(PushRecoveryError, match="time must be"):
+            check_recording(t, q, tau, 70.0, 1.70, DOF_NAMES)
+    with pytest.raises(PushRecoveryError, match="dof_names must be"):
+        check_recording(np.arange(n) * 0.005, q, tau, 70.0, 1.70, None)
+    bad = q.copy()
+    bad[2, :] = np.nan  # a run that diverged: that sample is not within the limit
+    c = check_recording(np.arange(n) * 0.005, bad, tau, 70.0, 1.70, DOF_NAMES, velocity=np.zeros_like(q))[0]
+    assert c.n == n and c.fraction_within == pytest.approx(0.8)

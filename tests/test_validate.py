@@ -231,3 +231,19 @@ def test_torque_limits_count_the_ticks_from_the_push_onset_on():
     hip = [ex for ex in EXERTIONS if ex.startswith("hip")]
     assert len(hip) == 2 and sum(res["within"][ex][0] for ex in hip) == 2 * after  # both sides, every tick
     assert res["samples"]["hip"].shape == (3, 2 * len(range(0, after, 10)))
+
+
+def test_run_validation_checks_its_arguments():
+    from pushrecovery.analysis.validate import run_validation
+    from pushrecovery.errors import PushRecoveryError
+    from pushrecovery.params import default_params
+
+    for args, kw, fragment in (
+        (("abc", default_params()), {}, "needs a list of trials"),
+        (([None], default_params()), {}, "run_validation's trial 0 must be a Trial"),
+        (([], "x"), {}, "run_validation's params must be a ModelParams"),
+        (([], default_params()), dict(variability="x"), "run_validation's variability must be a Variability"),
+        (([], default_params()), dict(workers="1"), "workers = '1': must be an integer >= 1"),
+    ):
+        with pytest.raises(PushRecoveryError, match=fragment):
+            run_validation(*args, **kw)

@@ -46,7 +46,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from pushrecovery.body.model import BodyConfig
-from pushrecovery.errors import PushRecoveryError, check_choice
+from pushrecovery.errors import PushRecoveryError, check_choice, check_instance, check_int, check_real, short_repr
 from pushrecovery.params import ModelParams, default_params
 from pushrecovery.push.push import DEFAULT_DURATION, PushConfig
 from pushrecovery.sim.variability import Variability
@@ -234,6 +234,14 @@ class BatchSpec:
 
 def batch_spec(path, params=None, variability=None, sim_duration=None) -> BatchSpec:
     """:class:`BatchSpec` of the table at ``path``."""
+    if not isinstance(path, str | os.PathLike):
+        raise PushRecoveryError(f"batch_spec needs the path of a pushes table, got {short_repr(path)}")
+    if params is not None:
+        check_instance("batch params", params, ModelParams)
+    if variability is not None:
+        check_instance("batch variability", variability, Variability)
+    if sim_duration is not None:
+        check_real("sim duration", sim_duration)
     rows, header, data = read_pushes(path)
     if sim_duration is not None and not (math.isfinite(sim_duration) and sim_duration > 0):
         raise PushRecoveryError(f"sim duration = {sim_duration}: must be a positive number of seconds")
@@ -389,10 +397,13 @@ def _read_done(csv_path: Path, spec: BatchSpec) -> dict[int, dict]:
     return done
 
 
-def run_batch(spec: BatchSpec, out: Path, workers: int = 1, progress: bool = True) -> Path:
+def run_batch(spec: BatchSpec, out: str | os.PathLike, workers: int = 1, progress: bool = True) -> Path:
     """Run (or resume) the batch into folder ``out``; return the path of batch.csv."""
-    if workers < 1:
-        raise PushRecoveryError(f"workers = {workers}: must be at least 1")
+    from pushrecovery.io.run_folder import folder_path
+
+    check_instance("run_batch's spec", spec, BatchSpec, "build one with batch_spec(path)")
+    workers = check_int(f"workers = {workers!r}", workers, 1)
+    out = folder_path(out, "run_batch")
     from pushrecovery.io.resumable import append_rows, open_table
     from pushrecovery.io.run_folder import write_file_atomic
 

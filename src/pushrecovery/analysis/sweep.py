@@ -20,6 +20,7 @@ import dataclasses
 import functools
 import json
 import math
+import os
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -27,8 +28,19 @@ from pathlib import Path
 import numpy as np
 
 from pushrecovery.body.model import BodyConfig
-from pushrecovery.errors import PushRecoveryError, check_finite, check_range, short_repr
+from pushrecovery.errors import (
+    PushRecoveryError,
+    check_choice,
+    check_finite,
+    check_instance,
+    check_int,
+    check_range,
+    check_real,
+    short_repr,
+)
+from pushrecovery.io.run_folder import folder_path
 from pushrecovery.params import ModelParams, default_params
+from pushrecovery.sim.config import SimConfig
 from pushrecovery.sim.variability import Variability, check_repeats
 
 COLUMNS = (
@@ -109,14 +121,36 @@ class SweepSpec:
     repeats: int = 1  # runs per cell (with noise: the outcome's probabilities)
 
     def __post_init__(self) -> None:
+        check_instance("sweep body", self.body, BodyConfig)
+        check_instance("sweep params", self.params, ModelParams)
+        check_instance("sweep variability", self.variability, Variability)
+        for name in ("forces", "durations"):
+            v = getattr(self, name)
+            if isinstance(v, str | bytes) or not hasattr(v, "__iter__"):
+                raise PushRecoveryError(f"sweep {name} must be a sequence of numbers, got {short_repr(v)}")
+            # any sequence (a list, a numpy array) is kept as a tuple of floats: hashable, frozen
+            object.__setattr__(self, name, tuple(float(check_real(f"sweep {name[:-1]}", x)) for x in v))
         check_repeats(self.repeats, self.variability)
-        check_finite("sweep angle", self.angle)
+        check_finite("sweep angle", check_real("sweep angle", self.angle))
+        check_choice("sweep profile", self.profile, ("rectangle", "triangle", "half-sine", "power-sine"))
+        check_real("sweep start", self.start)
+        check_range("sweep settle_after", check_real("sweep settle_after", self.settle_after), 0.0, 600.0, unit="s")
+        settle = SimConfig().settle
+        if not self.start >= settle:
+            raise PushRecoveryError(
+                f"sweep start {self.start:g} s is inside the settle phase: must be at least {settle:g} s"
+            )
+        check_range("sweep start", self.start, settle, 600.0, unit="s")
         for f in self.forces:
             check_range("sweep force", f, 0.0, 5000.0, unit="N")
         for d in self.durations:
             check_range("sweep duration", d, 0.0, 60.0, unit="s", lo_open=True)
         if not self.forces or not self.durations:
             raise PushRecoveryError("a sweep needs at least one force and one duration")
+        for name, vals in (("force", self.forces), ("duration", self.durations)):
+            twice = sorted(v for v, k in collections.Counter(vals).items() if k > 1)
+            if twice:
+                raise PushRecoveryError(f"sweep {name} {twice[0]:g} is given twice; give each value once")
         n = len(self.forces) * len(self.durations) * self.repeats
         if n > MAX_RUNS:
             raise PushRecoveryError(
@@ -265,10 +299,11 @@ def _read_done(
     return done
 
 
-def run_sweep(spec: SweepSpec, out: Path, workers: int = 1, progress: bool = True) -> Path:
+def run_sweep(spec: SweepSpec, out: str | os.PathLike, workers: int = 1, progress: bool = True) -> Path:
     """Run (or resume) the sweep into folder ``out``; return the CSV path."""
-    if workers < 1:
-        raise PushRecoveryError(f"workers = {workers}: must be at least 1")
+    check_instance("run_sweep's spec", spec, SweepSpec)
+    workers = check_int(f"workers = {workers!r}", workers, 1)
+    out = folder_path(out, "run_sweep")
     from pushrecovery.io.resumable import append_rows, open_table
 
     meta_path, csv_path = out / "sweep.json", out / "sweep.csv"
@@ -407,16 +442,14 @@ def _grid_axes(ax, forces: list, durs: list) -> None:
 
 def _save_figure(fig, png: Path) -> None:
     """Save and close ``fig``: the PNG appears whole or not at all."""
-    import io
-
     import matplotlib.pyplot as plt
 
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=120)
-    plt.close(fig)
-    from pushrecovery.io.run_folder import write_file_atomic
+    from pushrecovery.io.run_folder import save_figure
 
-    write_file_atomic(Path(png), buf.getvalue(), "figure")
+    try:
+        save_figure(fig, png, dpi=120)
+    finally:
+        plt.close(fig)
 
 
 def _plot_probability_map(probs: dict, forces: list, durs: list, png: Path, title: str) -> None:

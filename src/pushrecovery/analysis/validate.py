@@ -47,7 +47,7 @@ from pathlib import Path
 import numpy as np
 
 from pushrecovery.data.trials import CAPTURE_RATE, Trial, indices_by_body
-from pushrecovery.errors import PushRecoveryError
+from pushrecovery.errors import PushRecoveryError, check_instance, check_int, short_repr
 from pushrecovery.params import ModelParams
 from pushrecovery.sim.variability import Variability, check_repeats
 
@@ -219,8 +219,15 @@ def run_validation(
 ) -> list[dict]:
     """Simulate every trial (``repeats`` times, seeds ``variability.seed`` + r); results
     in the trials' order, each that of its first run with the step probability over all."""
-    if workers < 1:
-        raise PushRecoveryError(f"workers = {workers}: must be at least 1")
+    workers = check_int(f"workers = {workers!r}", workers, 1)
+    if isinstance(trials, str | bytes) or not hasattr(trials, "__iter__"):
+        raise PushRecoveryError(f"run_validation needs a list of trials (load_trials), got {short_repr(trials)}")
+    trials = list(trials)
+    for i, t in enumerate(trials):
+        check_instance(f"run_validation's trial {i}", t, Trial, "load them with pushrecovery.data.load_trials")
+    check_instance("run_validation's params", params, ModelParams)
+    if variability is not None:
+        check_instance("run_validation's variability", variability, Variability)
     check_repeats(repeats, variability)
     s0 = variability.seed if variability is not None else 0
     # one task per repeat and group of at most GROUP_TRIALS trials of one body

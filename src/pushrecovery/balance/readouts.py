@@ -25,8 +25,12 @@ def com_velocity(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
 
 
 def omega0(leg_length: float, g: float = 9.81) -> float:
-    """Eigenfrequency of the inverted pendulum sqrt(g / l) [1/s]."""
-    return math.sqrt(g / leg_length)
+    """Eigenfrequency of the inverted pendulum sqrt(g / l) [1/s]; ``leg_length`` l [m] and
+    ``g`` [m/s²] finite and > 0."""
+    from pushrecovery.errors import check_range, check_real
+
+    lo = check_range("leg length", check_real("leg length", leg_length), 0.0, None, unit="m", lo_open=True)
+    return math.sqrt(check_range("g", check_real("g", g), 0.0, None, unit="m/s²", lo_open=True) / lo)
 
 
 def xcom(com: np.ndarray, com_vel: np.ndarray, leg_length: float, g: float = 9.81) -> np.ndarray:

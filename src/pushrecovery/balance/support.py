@@ -20,13 +20,28 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pushrecovery.errors import PushRecoveryError, check_range, check_real, short_repr
+
 
 def convex_hull(points: np.ndarray) -> np.ndarray:
     """(k, 2) counter-clockwise hull of (n, 2) points (Andrew's monotone chain).
 
-    ``points``: an (n, 2) array, or a list of (x, y) float pairs.
+    ``points``: an (n, 2) array, or a list of (x, y) float pairs, all finite.
     """
-    return hull_and_edges(points)[0]
+    return hull_and_edges(_points(points))[0]
+
+
+def _points(points) -> np.ndarray:
+    """``points`` as a finite (n, 2) float array, else the one-line error."""
+    try:
+        a = np.asarray(points, float)
+    except (TypeError, ValueError):
+        raise PushRecoveryError(f"support points must be (x, y) numbers, got {short_repr(points)}") from None
+    if a.ndim != 2 or a.shape[1] != 2:
+        raise PushRecoveryError(f"support points must be an (n, 2) array of (x, y) [m], got shape {a.shape}")
+    if not np.isfinite(a).all():
+        raise PushRecoveryError("support points must be finite numbers (a NaN or an infinity was given)")
+    return a
 
 
 def hull_and_edges(points) -> tuple[np.ndarray, list[tuple[float, float, float, float]] | None]:
@@ -137,12 +152,26 @@ def polygon_edges(polygon: np.ndarray) -> list[tuple[float, float, float, float]
 
 
 def balance_measures(
-    polygon: np.ndarray, com: np.ndarray, vel: np.ndarray, omega0: float, edges=None
+    polygon: np.ndarray, com: np.ndarray, vel: np.ndarray, omega0: float, edges=None, *, trusted: bool = False
 ) -> BalanceMeasures:
     """DtB, TtBoS, MoS and XCoM for a BoS ``polygon`` (k, 2), CoM and velocity (>= 2,).
 
-    ``edges``: :func:`polygon_edges` of the polygon, if already computed.
+    ``edges``: :func:`polygon_edges` of the polygon, if already computed. The polygon's
+    vertices may come in any order: their convex hull is the support (fewer than 3
+    distinct points not on one line: no support, as with both feet in the air), and the
+    CoM, velocity and ``omega0`` (> 0) are checked to be finite. ``trusted``: the caller
+    passes its own counter-clockwise hull (:func:`hull_and_edges`, the controller's
+    per-tick path), taken as given, unchecked.
     """
+    if not trusted:
+        polygon = convex_hull(polygon)
+        for name, v in (("CoM", com), ("CoM velocity", vel)):
+            a = np.asarray(v, float) if not isinstance(v, str) else np.array([])
+            if a.ndim != 1 or a.size < 2 or not np.isfinite(a[:2]).all():
+                raise PushRecoveryError(
+                    f"balance_measures: the {name} must be finite (x, y[, z]) [m], got {short_repr(v)}"
+                )
+        check_range("omega0", check_real("omega0", omega0), 0.0, None, unit="1/s", lo_open=True)
     cx, cy, vx, vy = float(com[0]), float(com[1]), float(vel[0]), float(vel[1])
     x = np.array([cx + vx / omega0, cy + vy / omega0])
     speed = math.hypot(vx, vy)

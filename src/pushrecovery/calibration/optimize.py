@@ -693,8 +693,9 @@ def write_history_plot(result: CalibrationResult, png: str | Path) -> Path:
     ax.grid(True, alpha=0.3)
     fig.tight_layout()
     png = Path(png)
-    png.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(png)
+    from pushrecovery.io.run_folder import save_figure
+
+    save_figure(fig, png, dpi=100)  # matplotlib's default resolution
     return png
 
 

@@ -474,7 +474,7 @@ class RecoveryController(Controller):
             # posture above is the body's own
             self.perception.apply(com, vel)
         poly = self._support(d, grounded)
-        bm = balance_measures(poly, com, vel, self.omega0, self._bos_edges)
+        bm = balance_measures(poly, com, vel, self.omega0, self._bos_edges, trusted=True)
         fallen = com[2] < 0.75 * self.ch.com_height
         step_done = False
         if self.traj is not None:

@@ -21,7 +21,7 @@ import stat
 import tempfile
 from pathlib import Path
 
-from pushrecovery.errors import PushRecoveryError
+from pushrecovery.errors import PushRecoveryError, short_repr
 
 RUN_FILES = ("summary.json", "trajectory.csv", "model.xml", "plot.png", "video.mp4")
 #: hidden file (JSON) that lists the outputs pushrecovery wrote into a folder: of the files
@@ -126,6 +126,16 @@ def remove_created(out: Path, top: Path | None, tree: bool = False) -> None:
         if p == top or p.parent == p:
             return
         p = p.parent
+
+
+def folder_path(out, who: str) -> Path:
+    """``out`` (a ``str`` or path-like) as a :class:`~pathlib.Path`, for ``who``'s output
+    folder; anything else, or an empty path, is the one-line error."""
+    if not isinstance(out, str | os.PathLike):
+        raise PushRecoveryError(f"{who}'s output folder must be a path (str or pathlib.Path), got {short_repr(out)}")
+    if str(out) == "":
+        raise PushRecoveryError(f"{who}'s output folder: the path is empty")
+    return Path(out)
 
 
 def _first_existing_parent(p: Path) -> Path:
@@ -271,6 +281,17 @@ def _check_destination(path: Path) -> None:
     path.is_symlink()
     path.exists()
     _first_existing_parent(path.parent)
+
+
+def save_figure(fig, path, dpi: int = 110) -> None:
+    """Render a matplotlib ``fig`` as PNG and write it to ``path`` with
+    :func:`write_file_atomic`: the file appears whole or not at all, and a folder that
+    cannot be written is the one-line error."""
+    import io
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    write_file_atomic(Path(path), buf.getvalue(), "figure")
 
 
 def write_file_atomic(path: Path, data: bytes, what: str = "file") -> None:

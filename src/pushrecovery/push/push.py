@@ -18,7 +18,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pushrecovery.errors import PushRecoveryError, check_choice, check_finite, check_range, check_real
+from pushrecovery.errors import (
+    PushRecoveryError,
+    check_choice,
+    check_finite,
+    check_instance,
+    check_range,
+    check_real,
+    short_repr,
+)
 from pushrecovery.push.profile import PROFILES, ForceSeries, Profile, standard_profile
 
 #: largest peak push force [N]: of ``force``, and of a force file's values once scaled
@@ -170,8 +178,13 @@ def resolve_push(cfg: PushConfig, character, series: ForceSeries | None = None, 
     """Turn a :class:`PushConfig` into a :class:`Push` for ``character``.
 
     ``series`` is the force file already read (profile 'file'); ``gain`` is the model's
-    push gain a_PUSH (1: the physical push), multiplying the force.
+    push gain a_PUSH (1: the physical push), multiplying the force: a number within
+    a_PUSH's bounds, 0.2-3.
     """
+    check_instance("resolve_push's push", cfg, PushConfig)
+    if not callable(getattr(character, "body_id", None)):
+        raise PushRecoveryError(f"resolve_push needs a Character (make_character), got {short_repr(character)}")
+    gain = check_range("push gain", check_real("push gain", gain), 0.2, 3.0)
     if cfg.profile == "file":
         if series is None:
             from pushrecovery.push.profile import read_force_series

@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from pushrecovery.errors import PushRecoveryError, check_range
+from pushrecovery.io.run_folder import save_figure
 
 
 def _ratio(num: int, den: int) -> float:
@@ -253,7 +254,7 @@ def plot_confusion(cm: dict, png) -> Path:
     s, p, a = cm.get("sensitivity", math.nan), cm.get("precision", math.nan), cm.get("accuracy", math.nan)
     ax.set_title(f"sensitivity {_fmt(s)}, precision {_fmt(p)}, accuracy {_fmt(a)}", fontsize=9)
     path = Path(png)
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path)
     return path
 
 
@@ -296,7 +297,7 @@ def plot_scatter(
     ax.set_title(f"{title}\n{stats}" if title else stats, fontsize=9)
     ax.grid(alpha=0.3)
     path = Path(png)
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path)
     return path
 
 
@@ -352,5 +353,5 @@ def plot_mean_sd(
     if heading:
         ax.set_title(heading, fontsize=9)
     path = Path(png)
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path)
     return path

@@ -99,7 +99,8 @@ from pathlib import Path
 
 import numpy as np
 
-from pushrecovery.errors import PushRecoveryError, check_choice, check_range
+from pushrecovery.errors import PushRecoveryError, check_choice, check_range, check_real, short_repr
+from pushrecovery.io.run_folder import save_figure
 
 G = 9.81  # [m/s²], the value Anderson et al. normalised by
 
@@ -185,9 +186,20 @@ def _mapping(joint_kind: str) -> AngleMapping:
 
 def _body(mass: float, height: float) -> float:
     """m·g·h [N·m]."""
-    m = check_range("mass", mass, 0.0, unit="kg", lo_open=True)
-    h = check_range("height", height, 0.0, unit="m", lo_open=True)
+    m = check_range("mass", check_real("mass", mass), 0.0, unit="kg", lo_open=True)
+    h = check_range("height", check_real("height", height), 0.0, unit="m", lo_open=True)
     return m * G * h
+
+
+def _finite_array(name: str, value) -> np.ndarray:
+    """``value`` as a float array whose entries are all finite, else the one-line error."""
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise PushRecoveryError(f"{name} must be numbers [rad or rad/s], got {short_repr(value)}") from None
+    if not np.isfinite(a).all():
+        raise PushRecoveryError(f"{name} must be finite numbers (a NaN or an infinity was given)")
+    return a
 
 
 def velocity_factor(torque_name: str, omega) -> np.ndarray:
@@ -196,7 +208,7 @@ def velocity_factor(torque_name: str, omega) -> np.ndarray:
     ``omega``: Anderson's ω [rad/s], > 0 concentric; any shape.
     """
     r = _row(torque_name)
-    w = np.asarray(omega, dtype=float)
+    w = _finite_array("angular velocity", omega)
     a = 2.0 * r.c4 * r.c5
     b = r.c5 - 3.0 * r.c4
     c = 2.0 * r.c5 - 4.0 * r.c4
@@ -221,9 +233,14 @@ def anderson_limit(torque_name: str, theta, omega, mass: float, height: float) -
     """
     r = _row(torque_name)
     mgh = _body(mass, height)
-    th = np.asarray(theta, dtype=float)
+    th = _finite_array("joint angle", theta)
+    w = _finite_array("angular velocity", omega)
+    try:
+        np.broadcast_shapes(th.shape, w.shape)
+    except ValueError:
+        raise PushRecoveryError(f"joint angle {th.shape} and angular velocity {w.shape} do not broadcast") from None
     angle = np.cos(r.c2 * (th - r.c3))
-    t = r.c1 * mgh * angle * velocity_factor(torque_name, omega)
+    t = r.c1 * mgh * angle * velocity_factor(torque_name, w)
     return np.where((angle < 0.0) | (t < 0.0), 0.0, t)
 
 
@@ -255,8 +272,17 @@ def torque_limit(joint_kind: str, model_angle, model_velocity, model_torque, mas
     out = np.empty(q.shape)
     for name, mask in ((mp.negative, tau < 0.0), (mp.positive, tau >= 0.0)):
         theta, omega = anderson_coordinates(name, q[mask], qd[mask])
-        out[mask] = anderson_limit(name, theta, omega, mass, height)
+        out[mask] = _limit_or_nan(name, theta, omega, mass, height)
     return out
+
+
+def _limit_or_nan(name: str, theta: np.ndarray, omega: np.ndarray, mass: float, height: float) -> np.ndarray:
+    """:func:`anderson_limit` of the finite samples of a recording, NaN (never within the
+    limit) where a sample is not finite (a run that diverged)."""
+    ok = np.isfinite(theta) & np.isfinite(omega)
+    lim = np.full(theta.shape, np.nan)
+    lim[ok] = anderson_limit(name, theta[ok], omega[ok], mass, height)
+    return lim
 
 
 def within_limits(joint_kind: str, model_angle, model_velocity, model_torque, mass: float, height: float) -> np.ndarray:
@@ -319,12 +345,18 @@ def check_recording(
     t = np.asarray(time, dtype=float)
     q = np.asarray(angle, dtype=float)
     tau = np.asarray(torque, dtype=float)
+    if isinstance(dof_names, str) or not hasattr(dof_names, "__iter__"):
+        raise PushRecoveryError(f"dof_names must be the columns' names, got {short_repr(dof_names)}")
     names = list(dof_names)
     if q.shape != tau.shape or q.ndim != 2 or q.shape[0] != t.shape[0] or q.shape[1] != len(names):
         raise PushRecoveryError(
             f"angle {q.shape} and torque {tau.shape} must both be (len(time), len(dof_names)) = "
             f"({t.shape[0]}, {len(names)})"
         )
+    if not np.isfinite(t).all():
+        raise PushRecoveryError("time must be finite numbers [s] (a NaN or an infinity was given)")
+    if t.ndim != 1 or (t.shape[0] > 1 and not (np.diff(t) > 0).all()):
+        raise PushRecoveryError("time must be an (n,) array of strictly increasing times [s]")
     if velocity is None:
         if t.shape[0] < 2:
             raise PushRecoveryError(f"need at least 2 samples to differentiate angles, got {t.shape[0]}")
@@ -341,7 +373,7 @@ def check_recording(
         mp = MAPPINGS[parts[0]]
         for ex, mask in ((mp.negative, tau[:, j] < 0.0), (mp.positive, tau[:, j] >= 0.0)):
             theta, omega = anderson_coordinates(ex, q[mask, j], qd[mask, j])
-            lim = anderson_limit(ex, theta, omega, mass, height)
+            lim = _limit_or_nan(ex, theta, omega, mass, height)
             mag = np.abs(tau[mask, j])
             n = int(mask.sum())
             if n == 0:
@@ -431,5 +463,5 @@ def plot_torque_surface(
     ax.set_ylim(th_lo, th_hi)
     ax.set_title(title or f"{torque_name.replace('_', ' ')}: m = {mass:g} kg, h = {height:g} m")
     path = Path(png)
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path)
     return path

@@ -40,6 +40,7 @@ from pushrecovery.data.series import (
 )
 from pushrecovery.data.trials import CAPTURE_RATE, Trial
 from pushrecovery.errors import PushRecoveryError, check_range
+from pushrecovery.io.run_folder import save_figure
 from pushrecovery.validation.metrics import new_figure, spm_result
 
 SPREAD = {"angle_deg": 5.0, "height_m": 0.03, "force_scale": 0.05}  #: s.d. of the push variations
@@ -180,7 +181,7 @@ def plot_trajectories(time, curves, measured_curve, png, spm: dict | None = None
     ax.legend(loc="best", fontsize=8)
     ax.grid(alpha=0.3)
     png = Path(png)
-    fig.savefig(png, dpi=110)
+    save_figure(fig, png)
     return png
 
 

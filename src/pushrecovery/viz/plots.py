@@ -6,6 +6,8 @@ from pathlib import Path
 
 import matplotlib
 
+from pushrecovery.io.run_folder import save_figure
+
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
@@ -108,5 +110,5 @@ def plot_run(result, path: Path) -> None:
         if gain != 1.0:
             title += f" (a_PUSH = {gain:.3g} × the requested {push.peak / gain:.0f} N)"
     fig.suptitle(title, fontsize=10)
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path)
     plt.close(fig)
