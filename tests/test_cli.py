@@ -1047,3 +1047,19 @@ def test_a_variability_seed_without_noise_in_a_config_is_an_error(tmp_path):
         ["simulate", "--config", cfg, *FAST, "--no-video", "--no-plots", "--out", tmp_path / "p", "--quiet"]
     )
     assert rc == 0, err
+
+
+def test_simulate_trial_on_a_malformed_row_names_that_row(tmp_path):
+    """The named trial is in the table but its row cannot be simulated: the error says so
+    (not that the trial is missing), with the row's own reason."""
+    table = _trial_table(tmp_path)
+    lines = table.read_text().splitlines()
+    head = lines[0].split(";")
+    cells = lines[1].split(";")
+    ident = f"{cells[head.index('Pseudo')]}/{cells[head.index('SCIndex')]}/{cells[head.index('PushName')]}"
+    cells[head.index("height")] = "nan"
+    table.write_text("\n".join([lines[0], ";".join(cells), *lines[2:]]) + "\n")
+    rc, out, err = run_cli(["simulate", "--trial", ident, "--trials", table, "--out", tmp_path / "o", "--quiet"])
+    assert rc == 2 and out == "" and err.count("\n") == 1, err
+    assert f"--trial {ident}: its row of" in err and "cannot be simulated: row 1: column 'height'" in err
+    assert not (tmp_path / "o").exists()

@@ -547,10 +547,35 @@ def _trial_argument(args):
         return attach_series([find_trial(trials, args.trial, where=str(path))], path)[0]
     except PushRecoveryError as exc:
         if rejected:  # the trial may be a row that cannot be simulated
+            for row, reason in rejected:
+                if _row_names(path, row, args.trial):
+                    raise PushRecoveryError(
+                        f"--trial {args.trial}: its row of {path} cannot be simulated: row {row}: {reason}"
+                    ) from None
             raise PushRecoveryError(
                 f"{exc} ({len(rejected)} rows of it cannot be simulated, e.g. row {rejected[0][0]}: {rejected[0][1]})"
             ) from None
         raise
+
+
+def _row_names(path: Path, row: int, ident: str) -> bool:
+    """Whether data row ``row`` (1-based, blank lines skipped) of the trial table at
+    ``path`` (or in that folder) is the trial ``SUBJECT/SC/PUSHNAME`` (or
+    ``SUBJECT/PUSHNAME``), read from its raw cells: a row too malformed to load."""
+    from pushrecovery.data.trials import TRIALS_FILE
+
+    table = path / TRIALS_FILE if path.is_dir() else path
+    try:
+        lines = [ln for ln in table.read_text(encoding="utf-8-sig").splitlines() if ln.strip()]
+        head = [h.strip() for h in lines[0].split(";")]
+        cells = [c.strip() for c in lines[row].split(";")]
+        got = {k: cells[head.index(k)] for k in ("Pseudo", "SCIndex", "PushName")}
+    except (OSError, UnicodeDecodeError, IndexError, ValueError):
+        return False
+    parts = ident.split("/")
+    if len(parts) == 3:
+        return [got["Pseudo"], got["SCIndex"], got["PushName"]] == parts
+    return len(parts) == 2 and [got["Pseudo"], got["PushName"]] == parts
 
 
 def _cmd_batch(args) -> int:
