@@ -810,6 +810,8 @@ def _cmd_calibrate(args) -> int:
     names = tuple(
         n.strip() for n in (CALIBRATE_NAMES[args.stage] if args.names is None else args.names).split(",") if n.strip()
     )
+    if not names:  # before the data is read: an argument error needs no data to be found
+        raise PushRecoveryError("calibrate: give at least one parameter name (--names T,a1,...)")
     weights = JointStageWeights() if args.stage == "joint" else CostWeights()
     if args.weights:
         weights = _parse_weights(args.weights, weights)
