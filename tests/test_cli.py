@@ -1063,3 +1063,18 @@ def test_simulate_trial_on_a_malformed_row_names_that_row(tmp_path):
     assert rc == 2 and out == "" and err.count("\n") == 1, err
     assert f"--trial {ident}: its row of" in err and "cannot be simulated: row 1: column 'height'" in err
     assert not (tmp_path / "o").exists()
+
+
+def test_validate_records_its_command_data_and_split(tmp_path):
+    import hashlib
+
+    table = _trial_table(tmp_path)
+    argv = ["validate", "--trials", table, "--limit", "2", "--trajectory-runs", "0", "--workers", "1"]
+    rc, _, err = run_cli([*argv, "--out", tmp_path / "v", "--quiet"])
+    assert rc == 0, err
+    s = json.loads((tmp_path / "v" / "validation.json").read_text())
+    assert s["run"]["command"].startswith("pushrecovery validate --trials ") and "--limit 2" in s["run"]["command"]
+    assert s["run"]["trials_sha256"] == hashlib.sha256(table.read_bytes()).hexdigest()
+    assert s["run"]["params"].startswith("the shipped calibrated set")
+    split = s["split"]
+    assert split["held_out_subjects"] and not set(split["held_out_subjects"]) & set(split["calibration_subjects"])

@@ -76,7 +76,7 @@ def test_rows_and_summary(results, tmp_path):
     report = (tmp_path / "report.md").read_text()
     assert "row 7: example rejected row" in report
     # the one person who stepped, as the trial id simulate --trial takes, with both outcomes
-    assert "## The largest displacement errors (1 of the 1 people who stepped)" in report
+    assert "## The largest displacement errors (1 of the 1 trials where the person stepped)" in report
     assert f"| {rows[1]['subject']}/{rows[1]['sc_index']}/{rows[1]['push_name']} | 90 | 0.500 |" in report
     assert f"{rows[1]['simulated_displacement_m']:.3f} |" in report
 
@@ -247,3 +247,34 @@ def test_run_validation_checks_its_arguments():
     ):
         with pytest.raises(PushRecoveryError, match=fragment):
             run_validation(*args, **kw)
+
+
+def test_the_report_says_how_it_was_run_and_scores_the_held_out_subjects_alone(results, tmp_path):
+    """validation.json's run / split / held_out (the CLI fills the first two) become the
+    report's record of the command, parameters and data, the split, and a section of the
+    held-out subjects' own figures; the report ends with its terms."""
+    from pushrecovery.analysis.validate import subset_summary
+
+    held = subset_summary(results, ["S2"])
+    assert held["subjects"] == ["S2"] and held["n_trials"] == 1
+    assert held["step_trigger"]["tp"] == 1 and set(held["by_angle"]) == {"90"}
+    assert subset_summary(results, ["nobody"]) is None
+    s = summarize(results, default_params())
+    s["run"] = {
+        "command": "pushrecovery validate --out x",
+        "params": "the shipped calibrated set",
+        "trials": "t/trials.csv",
+        "trials_sha256": "0" * 64,
+        "table_trials": 2,
+        "subjects": 2,
+        "pushrecovery_version": "0.1.0",
+    }
+    s["split"] = {"rule": "a rule", "calibration_subjects": ["S1"], "held_out_subjects": ["S2"]}
+    s["held_out"] = held
+    write_validation(tmp_path, results, s, [])
+    report = (tmp_path / "report.md").read_text()
+    assert "2 trials of 2 subjects simulated" in report and "0 simulated falls" in report
+    assert "- command: `pushrecovery validate --out x`" in report and "sha256 0000000000000000" in report
+    assert "Subjects held out by a rule: S2; the others (1)" in report
+    assert "## Held-out subjects (S2: 1 trials)" in report and "| 90 deg | 1 | 1.000 |" in report
+    assert report.rstrip().splitlines()[-1].startswith("- **Anderson limit**")

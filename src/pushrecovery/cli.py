@@ -734,6 +734,22 @@ def _cmd_validate(args) -> int:
     )
     summary = summarize(results, params)
     summary["variability"], summary["repeats"] = dataclasses.asdict(noise), args.repeats
+    summary["run"] = _validation_provenance(args, path, every, [t.subject for t in trials])
+    # the calibration's default split of this table (what `calibrate` holds out unless told
+    # otherwise): for the shipped set and the shared data, the subjects it never saw
+    from pushrecovery.analysis.validate import subset_summary
+    from pushrecovery.data.trials import subject_split
+
+    if len({t.subject for t in every}) >= 2:  # a table of one subject has no split
+        cal, val = subject_split(every, 0.3, seed=0)
+        summary["split"] = {
+            "rule": "calibrate's default subject split of this table (--val-fraction 0.3, --seed 0)",
+            "calibration_subjects": sorted({t.subject for t in cal}),
+            "held_out_subjects": sorted({t.subject for t in val}),
+        }
+        held = subset_summary(results, summary["split"]["held_out_subjects"])
+        if held is not None:
+            summary["held_out"] = held
     trajectory = None
     folder = path if path.is_dir() else path.parent
     if args.trajectory_runs and all((folder / f).is_file() for f in (COM_FILE, FORCE_FILE)):
@@ -755,6 +771,27 @@ def _cmd_validate(args) -> int:
             f"wrote {out}/"
         )
     return 0
+
+
+def _validation_provenance(args, path: Path, table, subjects) -> dict:
+    """How a validation was run: the command, the parameters, the data (and its hash), the
+    package version, how many trials and subjects it scored."""
+    import hashlib
+    import shlex
+
+    from pushrecovery import __version__
+    from pushrecovery.data.trials import TRIALS_FILE
+
+    f = path / TRIALS_FILE if path.is_dir() else path
+    return {
+        "command": "pushrecovery " + shlex.join(str(a) for a in getattr(args, "argv", [])),
+        "params": args.params or "the shipped calibrated set (pushrecovery/calibrated.toml)",
+        "trials": str(f),
+        "trials_sha256": hashlib.sha256(f.read_bytes()).hexdigest(),
+        "table_trials": len(table),
+        "subjects": len(set(subjects)),
+        "pushrecovery_version": __version__,
+    }
 
 
 def _angles_argument(text: str) -> set[float]:
@@ -1013,6 +1050,7 @@ def main(argv: list[str] | None = None) -> int:
 
     parser = build_parser()
     args = parser.parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)  # the command, for the records
     # signal handlers can only be set from the main thread (main() called from another
     # thread keeps the default SIGTERM)
     previous = _NOT_SET

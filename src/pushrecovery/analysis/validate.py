@@ -440,6 +440,21 @@ def _metrics(rows: list[dict]) -> dict:
     }
 
 
+def subset_summary(results: list[dict], subjects) -> dict | None:
+    """The headline metrics (:func:`_metrics`, overall and by direction) of the trials of
+    ``subjects`` alone, with their names; None when no trial is theirs."""
+    wanted = set(subjects)
+    rows = [r["row"] for r in results if r["row"]["subject"] in wanted]
+    if not rows:
+        return None
+    out = {"subjects": sorted({r["subject"] for r in rows}), **_metrics(rows)}
+    by_angle = defaultdict(list)
+    for r in rows:
+        by_angle[f"{r['angle_deg']:g}"].append(r)
+    out["by_angle"] = {a: _metrics(v) for a, v in sorted(by_angle.items(), key=lambda kv: float(kv[0]))}
+    return out
+
+
 def summarize(results: list[dict], params: ModelParams) -> dict:
     """The ``validation.json`` content."""
     rows = [r["row"] for r in results]
@@ -542,6 +557,9 @@ def _write_validation(out: Path, results, summary, rejected, trajectory) -> None
             title="final CoM displacement, trials where the person stepped",
             apart=[not r["simulated_step"] for r in st],
             apart_label="the simulation did not step",
+            label="the simulation stepped",
+            marked=[r["simulated_outcome"] == "fell" for r in st],
+            marked_label="the simulation fell (counted)",
         )
     if trajectory is not None:
         from pushrecovery.validation.trajectories import plot_trajectories
@@ -590,11 +608,36 @@ def _fmt(v) -> str:
 def _report(out: Path, s: dict, rejected, rows: list[dict] | None = None) -> None:
     st, fd = s["step_trigger"], s["final_displacement"]
     ps, pb, mt = s["peak_speed"], s["peak_speed_before_step"], s["min_ttbos"]
+    run, split = s.get("run"), s.get("split")
+    falls, nar = s["falls"], s.get("not_at_rest", 0)
     lines = [
         "# Validation against the human push trials",
         "",
-        f"{s['n_trials']} trials simulated, push gain a_PUSH = {s['a_push']:g}; {s['falls']} simulated falls.",
+        f"{s['n_trials']} trials"
+        + (f" of {run['subjects']} subjects" if run else "")
+        + f" simulated, push gain a_PUSH = {s['a_push']:g}; {falls} simulated fall{'' if falls == 1 else 's'}, "
+        f"{nar} run{'' if nar == 1 else 's'} that did not fall but {'was' if nar == 1 else 'were'} still moving at "
+        "the end (every person came to rest). Every figure below is over all of these trials unless it says otherwise.",
         "",
+    ]
+    if run:
+        lines += [
+            f"- command: `{run['command']}`",
+            f"- parameters: {run['params']}",
+            f"- trial table: `{run['trials']}` ({run['table_trials']} trials; sha256 {run['trials_sha256'][:16]}…)",
+            f"- pushrecovery {run['pushrecovery_version']}",
+            "",
+        ]
+    if split:
+        lines += [
+            f"Subjects held out by {split['rule']}: {', '.join(split['held_out_subjects'])}; the others "
+            f"({len(split['calibration_subjects'])}) are its calibration subjects. The shipped parameters were "
+            "calibrated on the calibration subjects' trials of the shared data, so over all trials the figures are "
+            "partly in-sample; the held-out subjects' own figures are in the next section.",
+            "",
+        ]
+    lines += _held_out_lines(s.get("held_out"))
+    lines += [
         "## Step trigger ('positive' = a step)",
         "",
         f"sensitivity {_fmt(st['sensitivity'])}, precision {_fmt(st['precision'])}, accuracy {_fmt(st['accuracy'])} "
@@ -609,7 +652,13 @@ def _report(out: Path, s: dict, rejected, rows: list[dict] | None = None) -> Non
         "",
         "## Final CoM displacement (trials where the person stepped)",
         "",
-        f"MAE {_fmt(fd['mae_m'])} m, RMSE {_fmt(fd['rmse_m'])} m, r {_fmt(fd['corr'])} (n = {fd['n']})",
+        f"MAE {_fmt(fd['mae_m'])} m, RMSE {_fmt(fd['rmse_m'])} m, r {_fmt(fd['corr'])} (n = {fd['n']}"
+        + (
+            f"; counted with them, {k} trial{'' if k == 1 else 's'} where the simulation fell, its displacement that "
+            "of the fallen body: the crosses in the figure)"
+            if (k := sum(1 for r in (rows or []) if r["measured_step"] and r["simulated_outcome"] == "fell"))
+            else ")"
+        ),
         "",
         "| where the simulation | n | MAE [m] | mean error (sim - people) [m] | share of the MAE [m] |",
         "|---|---|---|---|---|",
@@ -734,11 +783,80 @@ def _report(out: Path, s: dict, rejected, rows: list[dict] | None = None) -> Non
     lines += _disagreements(rows or [])
     if rejected:
         lines += ["", "## Rows not simulated", ""] + [f"- row {r}: {why}" for r, why in rejected]
+    lines += ["", "## Terms", ""] + [f"- **{t}**: {m}." for t, m in TERMS]
     (out / "report.md").write_text("\n".join(lines) + "\n")
 
 
 #: trials listed in the report's table of the largest displacement errors
 WORST_SHOWN = 10
+
+
+def _held_out_lines(h: dict | None) -> list[str]:
+    """The report's section of the held-out subjects' own figures, overall and by direction."""
+    if not h:
+        return []
+    lines = [
+        f"## Held-out subjects ({', '.join(h['subjects'])}: {h['n_trials']} trials)",
+        "",
+        "| trials | n | sensitivity | precision | accuracy | displacement n (person stepped) | MAE [m] | r |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for label, v in (("all", h), *((f"{a} deg", v) for a, v in h["by_angle"].items())):
+        st, fd = v["step_trigger"], v["final_displacement"]
+        lines.append(
+            f"| {label} | {v['n_trials']} | {_fmt(st['sensitivity'])} | {_fmt(st['precision'])} | "
+            f"{_fmt(st['accuracy'])} | {fd.get('n', 'n/a')} | {_fmt(fd['mae_m'])} | {_fmt(fd['corr'])} |"
+        )
+    return [*lines, ""]
+
+
+#: the report's closing glossary: (term, meaning)
+TERMS = (
+    (
+        "angle",
+        "push direction in the horizontal plane: 90 deg from behind (the body driven forward, +y), 0 and "
+        "180 deg the two side pushes (driving the CoM to -x and +x), 45 and 135 deg oblique from behind",
+    ),
+    ("intensity L / M / H", "the trial table's low, medium and high push intensities (PushName PL / PM / PH)"),
+    ("trial id SUBJECT/SC/PUSHNAME", "the subject, the condition SCIndex (0 or 1) and the push's name"),
+    (
+        "a step, 'positive'",
+        "the person (StepIndex) or the simulation took at least one step; sensitivity, "
+        "precision and accuracy count a step as positive (paper §7.3)",
+    ),
+    ("final displacement", "the horizontal distance of the CoM at the end of the trial from where it stood"),
+    (
+        "share of the MAE",
+        "each part's sum of absolute errors over all the trials where the person stepped: the "
+        "two parts add up to the MAE",
+    ),
+    (
+        "Brier score",
+        "mean squared difference of the simulated step probability and the person's step (0 or 1); "
+        "for a deterministic run 1 - accuracy",
+    ),
+    (
+        "TtBoS",
+        "time to the boundary of the base of support: the distance along the CoM velocity to the "
+        "boundary over the speed (paper eq. 4); MinTtb is the table's least value before the step",
+    ),
+    (
+        "MaxSpeed, MaxLinMom_xf",
+        "the table's peak CoM speed up to the step onset, and its whole-trial peak "
+        "linear momentum (divided by the mass: the whole-trial peak speed)",
+    ),
+    ("a_PUSH", "the push gain: the simulated push is a_PUSH times the measured one (1: physical)"),
+    (
+        "side step, crossover",
+        "the first step's type: a crossover crosses the stance leg (CrossoverIndex 1); "
+        "every other step, forward and backward ones included, is a 'side step' (CrossoverIndex -1), as in the table",
+    ),
+    (
+        "Anderson limit",
+        "the maximum joint torque T(theta, omega) of Anderson et al. 2007 at the joint's angle "
+        "and velocity; its fast eccentric branch falls to 0 for some exertions, where any torque counts as over",
+    ),
+)
 
 
 def _disagreements(rows: list[dict]) -> list[str]:
@@ -750,16 +868,17 @@ def _disagreements(rows: list[dict]) -> list[str]:
     worst = sorted(st, key=lambda r: -abs(r["simulated_displacement_m"] - r["measured_displacement_m"]))[:WORST_SHOWN]
     lines = [
         "",
-        f"## The largest displacement errors ({len(worst)} of the {len(st)} people who stepped)",
+        f"## The largest displacement errors ({len(worst)} of the {len(st)} trials where the person stepped)",
         "",
-        "| trial | angle | people: displacement [m] | simulation: outcome, steps, displacement [m] |",
-        "|---|---|---|---|",
+        "| trial | angle | people: displacement [m] | simulation: outcome, steps, displacement [m] | error "
+        "(sim - people) [m] |",
+        "|---|---|---|---|---|",
     ]
     for r in worst:
         lines.append(
             f"| {r['subject']}/{r['sc_index']}/{r['push_name']} | {r['angle_deg']:g} | "
             f"{r['measured_displacement_m']:.3f} | {r['simulated_outcome']}, {r['n_steps']}, "
-            f"{r['simulated_displacement_m']:.3f} |"
+            f"{r['simulated_displacement_m']:.3f} | {r['simulated_displacement_m'] - r['measured_displacement_m']:+.3f} |"
         )
     lines += ["", "Watch one: `pushrecovery simulate --trial SUBJECT/SC/PUSHNAME --out DIR` (its video and summary)."]
     return lines

@@ -269,19 +269,30 @@ def plot_scatter(
     unit: str = "m",
     apart=None,
     apart_label: str = "",
+    label: str = "",
+    marked=None,
+    marked_label: str = "",
 ) -> Path:
     """Simulated against measured values with the identity line and MAE/RMSE/r (in
     ``unit``); PNG path. ``apart``: optional bool per pair, drawn as open markers with
-    ``apart_label`` in the legend (still counted in the statistics)."""
+    ``apart_label`` in the legend (still counted in the statistics); ``label``: the
+    legend entry of the other (filled) markers; ``marked``: optional bool per pair drawn
+    over them as black crosses with ``marked_label`` (counted too: a fall, say)."""
     x, y = _paired(measured, simulated)
     e = displacement_errors(x, y)
     fig, ax = new_figure((4.8, 4.8))
     sel = np.zeros(x.shape, bool) if apart is None else np.asarray(apart, bool)
     if sel.shape != x.shape:
         raise PushRecoveryError(f"apart must hold one flag per pair ({x.size}), got {sel.size}")
-    ax.scatter(x[~sel], y[~sel], s=14, c="tab:red", alpha=0.8)
+    ax.scatter(x[~sel], y[~sel], s=14, c="tab:red", alpha=0.8, label=label or None)
     if sel.any():
         ax.scatter(x[sel], y[sel], s=18, facecolors="none", edgecolors="tab:red", alpha=0.9, label=apart_label or None)
+    if marked is not None:
+        mk = np.asarray(marked, bool)
+        if mk.shape != x.shape:
+            raise PushRecoveryError(f"marked must hold one flag per pair ({x.size}), got {mk.size}")
+        if mk.any():
+            ax.scatter(x[mk], y[mk], s=40, marker="x", c="k", label=marked_label or None)
     both = np.concatenate([x, y])
     lo, hi = (float(both.min()), float(both.max())) if both.size else (0.0, 1.0)
     pad = 0.05 * (hi - lo) if hi > lo else 0.5
@@ -291,7 +302,7 @@ def plot_scatter(
     ax.set_aspect("equal")
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
-    ax.legend(loc="upper left", fontsize=8)
+    ax.legend(loc="best", fontsize=8)
     u = f" {unit}" if unit else ""
     stats = f"MAE {_fmt(e['mae_m'])}{u}, RMSE {_fmt(e['rmse_m'])}{u}, r {_fmt(e['corr'])}, n {e['n']}"
     ax.set_title(f"{title}\n{stats}" if title else stats, fontsize=9)
