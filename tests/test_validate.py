@@ -278,3 +278,20 @@ def test_the_report_says_how_it_was_run_and_scores_the_held_out_subjects_alone(r
     assert "Subjects held out by a rule: S2; the others (1)" in report
     assert "## Held-out subjects (S2: 1 trials)" in report and "| 90 deg | 1 | 1.000 |" in report
     assert report.rstrip().splitlines()[-1].startswith("- **Anderson limit**")
+
+
+def test_the_report_gives_the_spm_tests_threshold_and_p_values(tmp_path):
+    """The SPM sentence states each cluster's p, the critical t* and the degrees of freedom
+    (the shipped validation's summary, docs/validation_calibrated.json, as the input)."""
+    import re
+    from pathlib import Path
+
+    from pushrecovery.analysis.validate import _report
+
+    s = json.loads((Path(__file__).resolve().parents[1] / "docs" / "validation_calibrated.json").read_text())
+    assert s["com_trajectory"]["spm"]["clusters"], "the shipped validation's SPM test found clusters"
+    _report(tmp_path, s, [], [])
+    report = (tmp_path / "report.md").read_text()
+    assert re.search(r"\(simulated (above|below), p (< 0\.001|= 0\.\d{3})\)", report)
+    assert re.search(r"critical t\* = \d+\.\d\d, df = \d+; alpha = 0\.05, two-tailed", report)
+    assert "spreads assumed, not measured" in report

@@ -750,18 +750,24 @@ def _report(out: Path, s: dict, rejected, rows: list[dict] | None = None) -> Non
             if not spm or not spm["clusters"]
             else " over "
             + ", ".join(
-                f"{a / CAPTURE_RATE:.2f}-{b / CAPTURE_RATE:.2f} s (simulated {'above' if sign > 0 else 'below'})"
-                for (a, b, _), sign in zip(
+                f"{a / CAPTURE_RATE:.2f}-{b / CAPTURE_RATE:.2f} s (simulated {'above' if sign > 0 else 'below'}, "
+                f"p {'< 0.001' if pv < 0.001 else f'= {pv:.3f}'})"
+                for (a, b, pv), sign in zip(
                     spm["clusters"], spm.get("cluster_signs", [1] * len(spm["clusters"])), strict=True
                 )
             )
         )
+        if spm and "threshold" in spm:
+            df = spm.get("df") or ()
+            where += f" (critical t* = {spm['threshold']:.2f}" + (
+                f", df = {df[-1]:g}; alpha = {spm['alpha']:g}, two-tailed)" if df else ")"
+            )
         lines += [
             "",
             "## CoM trajectory of the trial with a measured series (paper Figs. 11-12)",
             "",
             f"{tr['trial']} ({tr['body']['height_m']:g} m, {tr['body']['mass_kg']:g} kg), pushed with the measured force "
-            f"series; {tr['runs']} runs with a varied push (s.d.: direction {tr['spread_sd']['angle_deg']:g} deg, height "
+            f"series; {tr['runs']} runs with a varied push (spreads assumed, not measured: s.d. of the direction {tr['spread_sd']['angle_deg']:g} deg, height "
             f"{tr['spread_sd']['height_m']:g} m, force {tr['spread_sd']['force_scale']:g}): "
             + ", ".join(f"{v} {k}" for k, v in tr["outcomes"].items())
             + f". Mean, s.d. and the SPM test are over the {tr.get('statistics_over', 'runs')}. "
