@@ -1078,3 +1078,19 @@ def test_validate_records_its_command_data_and_split(tmp_path):
     assert s["run"]["params"].startswith("the shipped calibrated set")
     split = s["split"]
     assert split["held_out_subjects"] and not set(split["held_out_subjects"]) & set(split["calibration_subjects"])
+
+
+def test_a_video_frame_carries_its_time_state_and_legend():
+    """caption(): the time, the locomotion state and the push on a dark band at the top
+    left, the overlay's legend at the bottom; the rest of the frame untouched."""
+    from pushrecovery.control.base import STEP_LEFT
+    from pushrecovery.viz.video import caption
+
+    frame = np.full((480, 640, 3), 200, np.uint8)
+    out = caption(frame, 1.5, STEP_LEFT, 68.0, legend=True)
+    assert out.shape == frame.shape and out.dtype == np.uint8
+    top, bottom, middle = out[:20, :120], out[-20:, :360], out[100:380]
+    assert (top < 60).mean() > 0.3 and (top > 240).any()  # dark band, white text
+    assert (bottom < 60).mean() > 0.3
+    assert (middle == 200).all()
+    assert (caption(frame, 1.5, STEP_LEFT, 0.0)[-24:] == 200).all()  # no legend without the overlay

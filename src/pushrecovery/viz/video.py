@@ -52,9 +52,11 @@ def render_frames(
     progress: bool = False,
     decorate=None,
 ):
-    """Yield RGB frames (height, width, 3) uint8 of the recorded run.
+    """Yield RGB frames (height, width, 3) uint8 of the recorded run, each captioned with
+    its time, the locomotion state and the push force (:func:`caption`).
 
-    ``decorate(scene, data, k)`` may add geoms for tick k (used by later overlays).
+    ``decorate(scene, data, k)`` may add geoms for tick k (used by later overlays); with
+    it, the frame also carries the legend of :func:`balance_overlay`'s marks.
     """
     m = character.model
     d = mujoco.MjData(m)
@@ -103,7 +105,7 @@ def render_frames(
                 _arrow(renderer.scene, p - length * f / fn, p, 0.03, (0.9, 0.1, 0.1, 1.0))
             if decorate is not None:
                 decorate(renderer.scene, d, k)
-            yield renderer.render()
+            yield caption(renderer.render(), float(rec.time[k]), int(rec.state[k]), fn, legend=decorate is not None)
     finally:
         renderer.close()
 
@@ -151,6 +153,30 @@ def _dot(scene, p, radius: float, rgba) -> None:
         np.asarray(rgba, np.float32),
     )
     scene.ngeom += 1
+
+
+#: the legend of :func:`balance_overlay`'s marks, as drawn under each frame
+OVERLAY_LEGEND = "green: support   white: CoM   orange: XCoM   blue: foot target, swing path   red: push"
+
+
+def caption(frame: np.ndarray, t: float, state: int, push_n: float, legend: bool = False) -> np.ndarray:
+    """``frame`` (h, w, 3) uint8 with its time [s], locomotion state and push force [N]
+    written at the top left, on a dark band (and :data:`OVERLAY_LEGEND` at the bottom)."""
+    from PIL import Image, ImageDraw
+
+    from pushrecovery.control.base import STATE_NAMES
+
+    img = Image.fromarray(np.ascontiguousarray(frame))
+    draw = ImageDraw.Draw(img)
+    text = f"t = {t:5.2f} s   {STATE_NAMES.get(state, str(state)).replace('_', ' ')}"
+    if push_n > 1e-6:
+        text += f"   push {push_n:.0f} N"
+    lines = [(4, text)] + ([(img.height - 16, OVERLAY_LEGEND)] if legend else [])
+    for y, line in lines:
+        x0, y0, x1, y1 = draw.textbbox((6, y), line)
+        draw.rectangle((x0 - 3, y0 - 2, x1 + 3, y1 + 2), fill=(20, 20, 20))
+        draw.text((6, y), line, fill=(255, 255, 255))
+    return np.asarray(img)
 
 
 def balance_overlay(character, rec):
