@@ -372,3 +372,28 @@ def test_resolve_push_checks_its_gain_and_arguments(character):
         resolve_push("x", character)
     with pytest.raises(PushRecoveryError, match="resolve_push needs a Character"):
         resolve_push(p, "x")
+
+
+@pytest.mark.parametrize(
+    "angle,words",
+    [
+        (90, "from behind"),
+        (0, "from the right"),
+        (180, "from the left"),
+        (45, "from behind right"),
+        (135, "from behind left"),
+        (-90, "from the front"),
+        (30, "at 30 deg"),
+    ],
+)
+def test_direction_words_name_where_the_push_comes_from(angle, words):
+    """In the data's convention the push drives the CoM along (-cos a, sin a): at 0 deg to
+    -x (leftward), so it comes from the right; the words follow the same vector."""
+    from pushrecovery.push.push import direction_vector, direction_words
+
+    assert direction_words(angle) == words
+    d = direction_vector(angle)
+    if words == "from the right":
+        assert d[0] < -0.99  # pushed toward -x: the pusher stands at +x
+    if words == "from behind":
+        assert d[1] > 0.99

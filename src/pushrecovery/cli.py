@@ -619,7 +619,12 @@ def _cmd_sweep(args) -> int:
     t0 = time.perf_counter()
     csv_path = run_sweep(spec, out, workers=args.workers, progress=not args.quiet and sys.stderr.isatty())
     wall = time.perf_counter() - t0
-    title = f"H = {args.height:.2f} m, m = {args.mass:.0f} kg, {args.angle:g} deg, {args.profile} push"
+    from pushrecovery.push.push import direction_words
+
+    title = (
+        f"H = {args.height:.2f} m, m = {args.mass:.0f} kg, {args.angle:g} deg ({direction_words(args.angle)}), "
+        f"{args.profile} push"
+    )
     try:
         plot_balance_map(csv_path, out / "balance_map.png", title)
     except PushRecoveryError as exc:

@@ -174,6 +174,22 @@ def direction_vector(angle_deg: float) -> np.ndarray:
     return np.array([-np.cos(a), np.sin(a), 0.0])
 
 
+def direction_words(angle_deg: float) -> str:
+    """Where a push of ``angle_deg`` comes from, in words, for titles: 'from behind',
+    'from the right' (0: driving the CoM to -x), 'from the left' (180), 'from behind
+    right' (45), 'from behind left' (135), else 'at A deg'."""
+    a = float(angle_deg) % 360.0
+    names = {
+        90.0: "from behind",
+        0.0: "from the right",
+        180.0: "from the left",
+        45.0: "from behind right",
+        135.0: "from behind left",
+        270.0: "from the front",
+    }
+    return names.get(round(a, 6), f"at {a:g} deg")
+
+
 def resolve_push(cfg: PushConfig, character, series: ForceSeries | None = None, gain: float = 1.0) -> Push:
     """Turn a :class:`PushConfig` into a :class:`Push` for ``character``.
 

@@ -103,10 +103,15 @@ def plot_run(result, path: Path) -> None:
         axes[0].text(fall, 0.98, " fall", transform=axes[0].get_xaxis_transform(), fontsize=8, va="top")
     s = result.summary
     b = result.scenario.body
+    from pushrecovery.push.push import direction_words
+
     title = f"H = {b.height:.2f} m, m = {b.mass:.0f} kg — outcome: {s['outcome']}"
     if push is not None:
         gain = result.scenario.params.a_PUSH
-        title += f"\npush {push.peak:.0f} N peak, {push.duration:.2f} s, {push.angle:.0f}°, J = {push.impulse:.1f} N·s"
+        title += (
+            f"\npush {push.peak:.0f} N peak, {push.duration:.2f} s, {push.angle:.0f}° ({direction_words(push.angle)}),"
+            f" J = {push.impulse:.1f} N·s"
+        )
         if gain != 1.0:
             title += f" (a_PUSH = {gain:.3g} × the requested {push.peak / gain:.0f} N)"
     fig.suptitle(title, fontsize=10)
