@@ -357,7 +357,8 @@ def read_sweep(csv_path: Path) -> list[dict]:
     return rows
 
 
-OUTCOME_COLORS = {"stood": "#4caf50", "stepped": "#ffb300", "fell": "#e53935", "diverged": "#212121"}
+#: cell colours by outcome, from the Okabe-Ito palette: told apart with any colour vision
+OUTCOME_COLORS = {"stood": "#56b4e9", "stepped": "#f0e442", "fell": "#d55e00", "diverged": "#000000"}
 
 
 def outcome_probabilities(rows: list[dict]) -> dict[tuple[float, float], dict[str, float]]:
