@@ -309,3 +309,27 @@ def test_a_recordings_time_axis_must_increase_and_a_diverged_sample_is_outside()
     bad[2, :] = np.nan  # a run that diverged: that sample is not within the limit
     c = check_recording(np.arange(n) * 0.005, bad, tau, 70.0, 1.70, DOF_NAMES, velocity=np.zeros_like(q))[0]
     assert c.n == n and c.fraction_within == pytest.approx(0.8)
+
+
+def test_the_surface_legend_says_how_far_over_the_samples_are(tmp_path, monkeypatch):
+    """Over-limit samples: the legend gives the largest |tau| / T where T > 0 and how many
+    are over a T of 0 (the formula's zero)."""
+    import pushrecovery.validation.torque_limits as tl
+
+    figs = []
+    monkeypatch.setattr(tl, "save_figure", lambda fig, path, **kw: figs.append(fig))
+    th, w = np.array([1.0, 1.0, 1.0]), np.array([0.0, 0.0, 0.0])
+    lim = float(anderson_limit("knee_extension", 1.0, 0.0, 70.0, 1.70))
+    theta_zero = float(ROWS["knee_extension"].c3) + math.pi / float(ROWS["knee_extension"].c2)  # cos < 0: T = 0
+    plot_torque_surface(
+        "knee_extension",
+        70.0,
+        1.70,
+        tmp_path / "k.png",
+        theta=np.append(th, theta_zero),
+        omega=np.append(w, 0.0),
+        torque=np.array([0.5 * lim, 1.5 * lim, 2.0 * lim, 10.0]),
+    )
+    labels = [t.get_text() for t in figs[0].axes[0].get_legend().get_texts()]
+    assert "under T (1)" in labels
+    assert "over T (3, at most 2.00 T, 1 where T = 0)" in labels

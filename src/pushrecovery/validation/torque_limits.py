@@ -406,7 +406,9 @@ def plot_torque_surface(
         png: output path.
         theta, omega: samples in Anderson's coordinates [rad], [rad/s]
             (:func:`anderson_coordinates`), or None.
-        torque: |τ| of the samples [N·m]; when given, samples under T are green, over red.
+        torque: |τ| of the samples [N·m]; when given, samples under T are white, over red
+            (the legend gives how far over: the largest |τ| / T where T > 0, and how many
+            are over a T of 0).
         theta_range, omega_range: axes; default: the cosine's positive lobe and ±1.5 C5,
             widened to hold the samples.
 
@@ -443,12 +445,25 @@ def plot_torque_surface(
             mag = np.abs(np.ravel(np.asarray(torque, dtype=float)))
             if mag.shape != th_s.shape:
                 raise PushRecoveryError(f"torque has {mag.size} values, theta {th_s.size}")
-            ok = mag <= anderson_limit(torque_name, th_s, w_s, mass, height)
+            lim = anderson_limit(torque_name, th_s, w_s, mass, height)
+            ok = mag <= lim
+            # by how much the samples over T exceed it, and how many are over a T of 0 (where
+            # the formula's fast eccentric branch, or the cosine, reaches 0: any torque is over)
+            over_pos = ~ok & (lim > 0.0)
+            n_zero = int((~ok & (lim <= 0.0)).sum())
+            worst = f", at most {float(np.max(mag[over_pos] / lim[over_pos])):.2f} T" if over_pos.any() else ""
+            zero = f", {n_zero} where T = 0" if n_zero else ""
             # white and red, black-edged: apart from each other and from the colour map
             # (and for red-green colour blindness)
             ax.scatter(w_s[ok], th_s[ok], s=8, c="white", edgecolors="k", linewidths=0.3, label=f"under T ({ok.sum()})")
             ax.scatter(
-                w_s[~ok], th_s[~ok], s=8, c="tab:red", edgecolors="k", linewidths=0.3, label=f"over T ({(~ok).sum()})"
+                w_s[~ok],
+                th_s[~ok],
+                s=8,
+                c="tab:red",
+                edgecolors="k",
+                linewidths=0.3,
+                label=f"over T ({(~ok).sum()}{worst}{zero})",
             )
     ax.axvline(0.0, color="w", lw=0.8, ls="--", label="ω = 0")
     from matplotlib.lines import Line2D
