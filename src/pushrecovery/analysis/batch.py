@@ -268,10 +268,9 @@ def batch_spec(path, params=None, variability=None, sim_duration=None) -> BatchS
 
 def _check_pushes(spec: BatchSpec) -> None:
     """What only the run would find wrong with a row's push, found before anything runs
-    and named by file and row: a push outside the run or inside its settle phase, an
-    unknown pushed body, a point of application off that body (its geometry: one model per
-    body that has such a row)."""
-    from pushrecovery.body import names
+    and named by file and row: a push outside the run or inside its settle phase, a point
+    of application off the pushed body (its geometry: one model per body that has such a
+    row). (An unknown pushed body is PushConfig's own error, found as the row is read.)"""
     from pushrecovery.body.character import make_character
     from pushrecovery.push.push import resolve_push
     from pushrecovery.sim.simulation import check_push_window
@@ -282,8 +281,6 @@ def _check_pushes(spec: BatchSpec) -> None:
         if p is None:
             continue
         try:
-            if p.body not in names.BODIES:
-                raise PushRecoveryError(f"unknown body {p.body!r}: allowed are {', '.join(names.BODIES)}")
             dur = p.duration if p.duration is not None else DEFAULT_DURATION
             check_push_window(p.start, p.start + dur, _sim_of(spec, p))
             if p.point_height is not None:

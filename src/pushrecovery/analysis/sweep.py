@@ -65,6 +65,13 @@ MAX_RANGE_VALUES = 10_000
 MAX_RUNS = 1_000_000
 
 
+def _each_once(vals, what: str) -> None:
+    """The one-line error ``what`` V is given twice, for the least value V that is."""
+    twice = sorted(v for v, k in collections.Counter(vals).items() if k > 1)
+    if twice:
+        raise PushRecoveryError(f"{what} {twice[0]:g} is given twice; give each value once")
+
+
 def parse_range(text: str, name: str) -> list[float]:
     """'start:stop:step' (inclusive of stop) or 'a,b,c' -> values (at most MAX_RANGE_VALUES)."""
     try:
@@ -87,9 +94,7 @@ def parse_range(text: str, name: str) -> list[float]:
             raise ValueError
         if len(vals) > MAX_RANGE_VALUES:
             raise PushRecoveryError(f"{name} has {len(vals)} values: at most {MAX_RANGE_VALUES}")
-        twice = sorted(v for v, k in collections.Counter(vals).items() if k > 1)
-        if twice:
-            raise PushRecoveryError(f"{name} {text!r}: {twice[0]:g} is given twice; give each value once")
+        _each_once(vals, f"{name} {text!r}:")
         return vals
     except PushRecoveryError:
         raise
@@ -133,24 +138,21 @@ class SweepSpec:
         check_repeats(self.repeats, self.variability)
         check_finite("sweep angle", check_real("sweep angle", self.angle))
         check_choice("sweep profile", self.profile, ("rectangle", "triangle", "half-sine", "power-sine"))
-        check_real("sweep start", self.start)
         check_range("sweep settle_after", check_real("sweep settle_after", self.settle_after), 0.0, 600.0, unit="s")
+        check_range("sweep start", check_real("sweep start", self.start), None, 600.0, unit="s")
         settle = SimConfig().settle
-        if not self.start >= settle:
+        if self.start < settle:
             raise PushRecoveryError(
                 f"sweep start {self.start:g} s is inside the settle phase: must be at least {settle:g} s"
             )
-        check_range("sweep start", self.start, settle, 600.0, unit="s")
         for f in self.forces:
             check_range("sweep force", f, 0.0, 5000.0, unit="N")
         for d in self.durations:
             check_range("sweep duration", d, 0.0, 60.0, unit="s", lo_open=True)
         if not self.forces or not self.durations:
             raise PushRecoveryError("a sweep needs at least one force and one duration")
-        for name, vals in (("force", self.forces), ("duration", self.durations)):
-            twice = sorted(v for v, k in collections.Counter(vals).items() if k > 1)
-            if twice:
-                raise PushRecoveryError(f"sweep {name} {twice[0]:g} is given twice; give each value once")
+        _each_once(self.forces, "sweep force")
+        _each_once(self.durations, "sweep duration")
         n = len(self.forces) * len(self.durations) * self.repeats
         if n > MAX_RUNS:
             raise PushRecoveryError(

@@ -447,22 +447,22 @@ def subset_summary(results: list[dict], subjects) -> dict | None:
     rows = [r["row"] for r in results if r["row"]["subject"] in wanted]
     if not rows:
         return None
-    out = {"subjects": sorted({r["subject"] for r in rows}), **_metrics(rows)}
-    by_angle = defaultdict(list)
+    return {"subjects": sorted({r["subject"] for r in rows}), **_metrics(rows), "by_angle": _by_angle(rows)}
+
+
+def _by_angle(rows: list[dict]) -> dict:
+    """:func:`_metrics` of each push direction's rows, by angle ("0", "45", ...)."""
+    groups = defaultdict(list)
     for r in rows:
-        by_angle[f"{r['angle_deg']:g}"].append(r)
-    out["by_angle"] = {a: _metrics(v) for a, v in sorted(by_angle.items(), key=lambda kv: float(kv[0]))}
-    return out
+        groups[f"{r['angle_deg']:g}"].append(r)
+    return {a: _metrics(v) for a, v in sorted(groups.items(), key=lambda kv: float(kv[0]))}
 
 
 def summarize(results: list[dict], params: ModelParams) -> dict:
     """The ``validation.json`` content."""
     rows = [r["row"] for r in results]
     out = _metrics(rows)
-    by_angle = defaultdict(list)
-    for r in rows:
-        by_angle[f"{r['angle_deg']:g}"].append(r)
-    out["by_angle"] = {a: _metrics(v) for a, v in sorted(by_angle.items(), key=lambda kv: float(kv[0]))}
+    out["by_angle"] = _by_angle(rows)
     out["sway"] = sway_table(rows)
     tot = {ex: [0, 0.0] for ex in EXERTIONS}
     for r in results:

@@ -86,10 +86,9 @@ class Character:
 
     def body_id(self, name: str) -> int:
         """Id of body ``name``; a :class:`PushRecoveryError` lists the valid names."""
-        from pushrecovery.errors import PushRecoveryError
+        from pushrecovery.errors import check_choice
 
-        if name not in names.BODIES:
-            raise PushRecoveryError(f"unknown body {name!r}: allowed are {', '.join(names.BODIES)}")
+        check_choice("body", name, names.BODIES)
         return self.model.body(name).id
 
     def new_data(self) -> mujoco.MjData:

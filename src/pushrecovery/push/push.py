@@ -77,7 +77,10 @@ class PushConfig:
     exponent: float | None = None
 
     def __post_init__(self) -> None:
+        from pushrecovery.body import names
+
         check_choice("profile", self.profile, PROFILES)
+        check_choice("body", self.body, names.BODIES)
         for name in ("force", "impulse", "duration", "point_height", "exponent"):
             if getattr(self, name) is not None:
                 check_real(f"push {name}", getattr(self, name))
