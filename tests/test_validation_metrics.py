@@ -11,12 +11,14 @@ import pytest
 from pushrecovery.errors import PushRecoveryError
 from pushrecovery.validation.metrics import (
     confusion,
+    curves_and_spm_axes,
     displacement_breakdown,
     displacement_errors,
     mae,
     plot_confusion,
     plot_mean_sd,
     plot_scatter,
+    plot_spm_t,
     resample_curves,
     spm_ttest2,
 )
@@ -179,6 +181,28 @@ def test_plots_write_valid_pngs(tmp_path):
     spm = spm_ttest2(a, b)
     _valid_png(plot_mean_sd(a, b, tmp_path / "mean_sd.png", labels=("measured", "simulated"), spm=spm))
     _valid_png(plot_mean_sd(a, b, tmp_path / "mean_sd_plain.png", labels=("A", "B")))
+
+
+def test_spm_panel_draws_the_t_curve_and_its_threshold():
+    """With an SPM result that holds its t curve the figure gets a second panel: the
+    SPM{t} curve itself node for node, and the critical t* at + and -; without one, or
+    with a t curve of the wrong length, no panel / a one-line error."""
+    a, b = _groups(seed=3, bump=0.8)
+    spm = spm_ttest2(a, b)
+    assert spm["h0_rejected"] and spm["clusters"]
+    fig, ax, ax_t = curves_and_spm_axes(spm)
+    assert ax_t is not None and len(fig.axes) == 2
+    x = np.linspace(0.0, 100.0, a.shape[1])
+    plot_spm_t(ax_t, x, spm)
+    t_line = next(line for line in ax_t.get_lines() if line.get_label() == "SPM{t}")
+    np.testing.assert_allclose(t_line.get_ydata(), spm["t"])
+    levels = sorted(line.get_ydata()[0] for line in ax_t.get_lines() if line.get_linestyle() == "--")
+    assert levels == pytest.approx([-spm["threshold"], spm["threshold"]])
+    assert len(ax_t.collections) >= 1  # the supra-threshold clusters are shaded
+    assert curves_and_spm_axes(None)[2] is None
+    assert curves_and_spm_axes({k: v for k, v in spm.items() if k != "t"})[2] is None
+    with pytest.raises(PushRecoveryError, match="nodes"):
+        plot_spm_t(ax_t, x[:-1], spm)
 
 
 def test_kappa_on_known_cases():

@@ -230,6 +230,62 @@ def new_figure(figsize=(6.0, 4.5)):
     return fig, fig.subplots()
 
 
+def curves_and_spm_axes(spm: dict | None, figsize=(7.0, 4.2)):
+    """(Figure, curve Axes, SPM Axes or None): with an SPM result that holds its ``t``
+    curve, a second panel below the curves, sharing their x axis, for
+    :func:`plot_spm_t`; else one panel."""
+    if spm is None or spm.get("t") is None:
+        fig, ax = new_figure(figsize)
+        return fig, ax, None
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(figsize[0], figsize[1] + 2.0), constrained_layout=True)
+    ax, ax_t = fig.subplots(2, 1, sharex=True, height_ratios=(3.0, 1.6))
+    return fig, ax, ax_t
+
+
+def plot_spm_t(ax, x, spm: dict, colours=None) -> None:
+    """Draw an SPM{t} result on ``ax``: the t curve over ``x`` (one value per node), the
+    critical ±t* as dashed lines, and the supra-threshold clusters shaded (``colours``:
+    sign -> colour; grey where not given), as spm1d's own plots show it.
+
+    ``spm``: a result of :func:`spm_ttest2` (or the one-sample test) with its ``t``.
+    """
+    t = np.asarray(spm["t"], dtype=float)
+    x = np.asarray(x, dtype=float)
+    if t.shape != x.shape:
+        raise PushRecoveryError(f"the SPM t curve has {t.size} nodes but the x axis {x.size}")
+    ax.plot(x, t, color="k", lw=1.5, label="SPM{t}")
+    zstar = spm["threshold"]
+    for sign in (1, -1):
+        ax.axhline(sign * zstar, color="tab:red", ls="--", lw=1, label=f"±t* = {zstar:.2f}" if sign > 0 else None)
+        hot = t > zstar if sign > 0 else t < -zstar
+        ax.fill_between(
+            x,
+            sign * zstar,
+            t,
+            where=hot,
+            interpolate=True,
+            lw=0,
+            alpha=0.5,
+            color=(colours or {}).get(sign, "0.5"),
+        )
+    ax.axhline(0.0, color="0.6", lw=0.6)
+    if np.abs(t).max(initial=0.0) > 10.0 * zstar > 0.0:
+        # a t of hundreds where the curves have almost no spread would flatten the rest:
+        # linear within ±t*, logarithmic beyond
+        ax.set_yscale("symlog", linthresh=zstar)
+        big = np.abs(t).max()
+        decades = [10.0**k for k in range(1, int(np.log10(big)) + 1) if 10.0**k > 2.0 * zstar]
+        ticks = sorted({0.0, zstar, -zstar, *decades, *(-d for d in decades if d <= -t.min())})
+        ax.set_yticks(ticks, [f"{v:.3g}" for v in ticks])
+        ax.set_ylabel("SPM{t} (log beyond ±t*)")
+    else:
+        ax.set_ylabel("SPM{t}")
+    ax.legend(loc="best", fontsize=7)
+    ax.grid(alpha=0.3)
+
+
 def _fmt(v: float) -> str:
     return "n/a" if math.isnan(v) else f"{v:.2f}"
 
@@ -329,7 +385,8 @@ def plot_mean_sd(
         png: output path.
         labels: names of the two groups (drawn blue and red, as in the paper).
         spm: optional result of :func:`spm_ttest2` on the same curves; its clusters are
-            shaded and the verdict added to the title.
+            shaded, the verdict added to the title, and its SPM{t} curve with the
+            critical ±t* drawn in a panel below (:func:`plot_spm_t`).
 
     Returns:
         The PNG path.
@@ -341,7 +398,7 @@ def plot_mean_sd(
     nodes = a.shape[1]
     x = np.linspace(0.0, 100.0, nodes)  # [% of normalised time]
     to_pct = 100.0 / (nodes - 1) if nodes > 1 else 0.0
-    fig, ax = new_figure((7.0, 4.2))
+    fig, ax, ax_t = curves_and_spm_axes(spm)
     for g, colour, label in ((a, "tab:blue", labels[0]), (b, "tab:red", labels[1])):
         mean = g.mean(axis=0)
         sd = g.std(axis=0, ddof=1) if g.shape[0] > 1 else np.zeros(nodes)
@@ -356,7 +413,9 @@ def plot_mean_sd(
         verdict = "H0 rejected" if spm["h0_rejected"] else "H0 not rejected"
         heading = f"{heading}\n" if heading else ""
         heading += f"SPM{{t}} α = {spm['alpha']:g}: {verdict}"
-    ax.set_xlabel("normalised time [%]")
+    if ax_t is not None:
+        plot_spm_t(ax_t, x, spm)
+    (ax if ax_t is None else ax_t).set_xlabel("normalised time [%]")
     ax.set_ylabel(ylabel)
     ax.set_xlim(0.0, 100.0)
     ax.legend(loc="best", fontsize=8)

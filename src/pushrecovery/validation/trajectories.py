@@ -41,7 +41,7 @@ from pushrecovery.data.series import (
 from pushrecovery.data.trials import CAPTURE_RATE, Trial
 from pushrecovery.errors import PushRecoveryError, check_range
 from pushrecovery.io.run_folder import save_figure
-from pushrecovery.validation.metrics import new_figure, spm_result
+from pushrecovery.validation.metrics import curves_and_spm_axes, plot_spm_t, spm_result
 
 SPREAD = {"angle_deg": 5.0, "height_m": 0.03, "force_scale": 0.05}  #: s.d. of the push variations
 #: fewest runs (that did not fall) the SPM test is run on: with a handful the critical t is
@@ -142,11 +142,12 @@ def spm_one_sample(curves: np.ndarray, datum: np.ndarray, alpha: float = 0.05) -
 def plot_trajectories(time, curves, measured_curve, png, spm: dict | None = None, title: str = "", fell=None) -> Path:
     """Simulated mean ± s.d. band (red) of the runs that did not fall, those that fell as
     thin dashed lines (``fell``: one bool per run; None: none fell), the measured curve
-    (blue), and the SPM clusters shaded by sign (paper Figs. 11-12 on one trial)."""
+    (blue), and the SPM clusters shaded by sign (paper Figs. 11-12 on one trial); with
+    the SPM result's t curve, a panel below draws SPM{t} against the critical ±t*."""
     curves = np.atleast_2d(curves)
     fell = np.zeros(curves.shape[0], bool) if fell is None else np.asarray(fell, bool)
     kept = curves[~fell]
-    fig, ax = new_figure((7.0, 4.2))
+    fig, ax, ax_t = curves_and_spm_axes(spm)
     if kept.shape[0]:
         mean = kept.mean(axis=0)
         sd = kept.std(axis=0, ddof=1) if kept.shape[0] > 1 else np.zeros_like(mean)
@@ -175,7 +176,9 @@ def plot_trajectories(time, curves, measured_curve, png, spm: dict | None = None
             shown.add(label)
         verdict = "differ (H0 rejected)" if spm["h0_rejected"] else "no difference found (H0 not rejected)"
         heading = f"{heading}\nSPM{{t}} one-sample, α = {spm['alpha']:g}: {verdict}"
-    ax.set_xlabel("time from push onset [s]")
+        if ax_t is not None:
+            plot_spm_t(ax_t, time, spm, {1: style[1][1], -1: style[-1][1]})
+    (ax if ax_t is None else ax_t).set_xlabel("time from push onset [s]")
     ax.set_ylabel("CoM displacement along the push [m]")
     ax.set_title(heading, fontsize=9)
     ax.legend(loc="best", fontsize=8)
