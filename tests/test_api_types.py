@@ -11,6 +11,7 @@ from pushrecovery import (
     BodyConfig,
     OutputConfig,
     PhysicsConfig,
+    PushConfig,
     PushRecoveryError,
     Scenario,
     SimConfig,
@@ -22,6 +23,7 @@ from pushrecovery.api import simulate_many
 from pushrecovery.body.character import make_character
 from pushrecovery.errors import check_bool, check_instance, check_real
 from pushrecovery.params import ModelParams
+from pushrecovery.sim.variability import check_repeats
 
 
 def refused(fn, *fragments: str) -> str:
@@ -105,20 +107,40 @@ def test_model_params_refuse_what_is_not_a_number(value):
 
 
 def test_valid_numbers_are_kept_as_given():
-    # ints and numpy numbers are accepted and stored unchanged (no conversion)
+    # ints are stored as given, numpy numbers as the Python scalars they hold
     b = BodyConfig(height=np.float64(1.7), mass=70, friction=np.float32(0.8))
     assert b == BodyConfig(1.7, 70.0, float(np.float32(0.8)))
-    assert type(b.mass) is int and type(b.height) is np.float64
+    assert type(b.mass) is int and type(b.height) is float and type(b.friction) is float
+    assert repr(b) == repr(BodyConfig(1.7, 70, float(np.float32(0.8))))
+    # numpy booleans are booleans: stored as bool
+    assert BodyConfig(leg_contact=np.bool_(False)).leg_contact is False
+    assert SimConfig(tick_means=np.bool_(True)).tick_means is True
+    assert type(PushConfig(force=np.int64(100), angle=np.float32(45)).angle) is float
     s = SimConfig(duration=2, settle=np.float64(0.5), stop_after_rest=1)
     assert (type(s.duration), type(s.stop_after_rest)) == (int, int)
     assert Variability(velocity_noise=np.float64(0.02), noise_time=1).velocity_noise == 0.02
     # a numpy integer seed is taken, as an int (numpy's integers are not JSON numbers)
     assert type(Variability(seed=np.int64(3)).seed) is int and Variability(seed=np.uint8(3)).seed == 3
     assert ModelParams(T=np.float64(0.6), kp_hip=700).T == 0.6
+    assert type(dataclasses.replace(ModelParams(), T=np.float64(0.6)).T) is float
+    assert check_repeats(np.int64(3), Variability(velocity_noise=0.001)) == 3
     assert BodyConfig(leg_contact=False).leg_contact is False
     # the range checks still apply after the type check
     refused(lambda: BodyConfig(height=np.float64(9.0)), "height = ")
     refused(lambda: SimConfig(duration=0), "simulation duration = 0")
+
+
+def test_simulation_and_make_controller_refuse_wrong_objects(character):
+    from pushrecovery.api import make_controller
+    from pushrecovery.sim.simulation import Simulation
+
+    refused(lambda: make_controller({}, character), "make_controller's scenario must be a Scenario")
+    refused(lambda: make_controller(Scenario(), BodyConfig()), "make_controller's character must be a Character")
+    controller = make_controller(Scenario(), character)
+    refused(lambda: Simulation(BodyConfig(), controller, None, SimConfig()), "Simulation character must be a Character")
+    refused(lambda: Simulation(character, "recovery", None, SimConfig()), "Simulation controller must be a Controller")
+    refused(lambda: Simulation(character, controller, None, {"duration": 2}), "Simulation config must be a SimConfig")
+    refused(lambda: Simulation(character, controller, None, SimConfig(), 0.01), "Simulation variability must be a")
 
 
 def test_numpy_and_int_inputs_give_the_same_run_to_the_last_bit(character):

@@ -225,7 +225,9 @@ class Result:
 
 
 def make_controller(scenario: Scenario, character: Character):
-    """The controller named by ``scenario.controller``."""
+    """The controller named by ``scenario.controller``, for ``character``."""
+    _check_scenario("make_controller's scenario", scenario)
+    check_instance("make_controller's character", character, Character, "build one with make_character(body)")
     if scenario.controller == "standing":
         return StandingController(character)
     if scenario.controller == "recovery":

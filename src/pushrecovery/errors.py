@@ -103,6 +103,21 @@ def check_int(what: str, value, lo: int, hi: int | None = None) -> int:
     return int(value)
 
 
+def plain_scalars(config) -> None:
+    """Store each numpy scalar field of the frozen dataclass ``config`` as the Python
+    scalar it holds (``np.float64(1.7)`` -> ``1.7``, ``np.bool_(True)`` -> ``True``), so
+    that a configuration built from numpy values checks, prints, compares and is written
+    as one built from plain numbers. Call it first in ``__post_init__``."""
+    import dataclasses
+
+    import numpy as np
+
+    for f in dataclasses.fields(config):
+        value = getattr(config, f.name)
+        if isinstance(value, np.generic) and value.ndim == 0:
+            object.__setattr__(config, f.name, value.item())
+
+
 def check_bool(name: str, value: bool) -> bool:
     """Return ``value`` if it is ``True`` or ``False`` (not a string, a number or None)."""
     if not isinstance(value, bool):

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pushrecovery.errors import PushRecoveryError, check_instance, check_range, check_real
+from pushrecovery.errors import PushRecoveryError, check_instance, check_range, check_real, plain_scalars
 
 
 @dataclass(frozen=True)
@@ -91,6 +91,7 @@ class ModelParams:
     kd_elbow: float = 3.0
 
     def __post_init__(self) -> None:
+        plain_scalars(self)
         for f in dataclasses.fields(self):
             name, b = f"parameter {f.name}", BOUNDS[f.name]
             check_range(name, check_real(name, getattr(self, f.name)), b.lo, b.hi, unit=b.message_unit)

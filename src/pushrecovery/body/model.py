@@ -29,7 +29,7 @@ import numpy as np
 from pushrecovery.body import anthropometry as A
 from pushrecovery.body import names
 from pushrecovery.body.joints import DOFS, N_DOF
-from pushrecovery.errors import PushRecoveryError, check_bool, check_range, check_real
+from pushrecovery.errors import PushRecoveryError, check_bool, check_range, check_real, plain_scalars
 
 #: (width, height) of the model's offscreen framebuffer [pixels]: the largest video frame
 OFFSCREEN_SIZE = (1920, 1080)
@@ -75,6 +75,7 @@ class BodyConfig:
     leg_contact: bool = True
 
     def __post_init__(self) -> None:
+        plain_scalars(self)
         for name in ("height", "mass", "friction"):
             check_real(name, getattr(self, name))
         check_bool("leg_contact", self.leg_contact)
@@ -105,6 +106,7 @@ class PhysicsConfig:
     ground: bool = True
 
     def __post_init__(self) -> None:
+        plain_scalars(self)
         check_range("timestep", check_real("timestep", self.timestep), 1e-5, 0.01, unit="s")
         check_bool("gravity", self.gravity)
         check_bool("ground", self.ground)

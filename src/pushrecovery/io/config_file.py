@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from pushrecovery.body.model import OFFSCREEN_SIZE
-from pushrecovery.errors import PushRecoveryError, check_bool, check_range, check_real
+from pushrecovery.errors import PushRecoveryError, check_bool, check_range, check_real, plain_scalars
 
 
 @dataclass(frozen=True)
@@ -46,6 +46,7 @@ class OutputConfig:
     height: int = 480
 
     def __post_init__(self) -> None:
+        plain_scalars(self)
         check_bool("video", self.video)
         check_bool("plots", self.plots)
         check_range("video fps", check_real("video fps", self.fps), 1.0, 240.0, unit="frames/s")

@@ -25,6 +25,7 @@ from pushrecovery.errors import (
     check_instance,
     check_range,
     check_real,
+    plain_scalars,
     short_repr,
 )
 from pushrecovery.push.profile import PROFILES, ForceSeries, Profile, standard_profile
@@ -79,6 +80,7 @@ class PushConfig:
     def __post_init__(self) -> None:
         from pushrecovery.body import names
 
+        plain_scalars(self)
         check_choice("profile", self.profile, PROFILES)
         check_choice("body", self.body, names.BODIES)
         for name in ("force", "impulse", "duration", "point_height", "exponent"):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from pushrecovery.errors import PushRecoveryError, check_bool, check_range, check_real
+from pushrecovery.errors import PushRecoveryError, check_bool, check_range, check_real, plain_scalars
 
 
 @dataclass(frozen=True)
@@ -46,6 +46,7 @@ class SimConfig:
     tick_means: bool = True
 
     def __post_init__(self) -> None:
+        plain_scalars(self)
         check_bool("sim tick_means", self.tick_means)
         for name in ("duration", "control_period", "settle", "fall_com_fraction", "rest_speed", "after_fall"):
             check_real(f"sim {name}", getattr(self, name))

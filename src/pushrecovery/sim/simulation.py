@@ -37,7 +37,7 @@ from pushrecovery.body.character import Character
 from pushrecovery.body.sensors import SensorMap
 from pushrecovery.control.base import FALLEN, STANDING, Controller
 from pushrecovery.control.pd import PDControl, actuator_gains, set_actuator_gains
-from pushrecovery.errors import PushRecoveryError
+from pushrecovery.errors import PushRecoveryError, check_instance, short_repr
 from pushrecovery.push.push import Push, PushConfig, apply_push, resolve_push
 from pushrecovery.sim.config import SimConfig, substeps
 from pushrecovery.sim.recording import Recording
@@ -112,6 +112,16 @@ class Simulation:
         config: SimConfig,
         variability: Variability | None = None,
     ):
+        check_instance("Simulation character", character, Character, "build one with make_character(body)")
+        if not all(callable(getattr(controller, m, None)) for m in ("reset", "control")):
+            # a Controller, or any object with its reset(data) and control(data, t) (a wrapper)
+            raise PushRecoveryError(
+                f"Simulation controller must be a Controller (with reset and control), got {short_repr(controller)}: "
+                "build one with make_controller(scenario, character)"
+            )
+        check_instance("Simulation config", config, SimConfig)
+        if variability is not None:
+            check_instance("Simulation variability", variability, Variability)
         if isinstance(push, PushConfig):
             push = resolve_push(push, character)
         elif push is not None and not isinstance(push, Push):

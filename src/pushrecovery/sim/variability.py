@@ -37,7 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pushrecovery.errors import PushRecoveryError, check_int, check_range, check_real
+from pushrecovery.errors import PushRecoveryError, check_int, check_range, check_real, plain_scalars
 
 #: Largest seed [-]: 2**32 - 1, the range of numpy's legacy seeding (which the particle
 #: swarm uses), the same for every seed the package takes.
@@ -66,8 +66,8 @@ class Variability:
     noise_time: float = 0.1
 
     def __post_init__(self) -> None:
-        # a numpy integer is stored as an int
-        object.__setattr__(self, "seed", check_int(f"variability seed = {self.seed!r}", self.seed, 0, MAX_SEED))
+        plain_scalars(self)
+        check_int(f"variability seed = {self.seed!r}", self.seed, 0, MAX_SEED)
         for name in ("velocity_noise", "position_noise", "torque_noise", "noise_time"):
             check_real(f"variability {name}", getattr(self, name))
         check_range("velocity noise", self.velocity_noise, 0.0, 1.0, unit="m/s")
@@ -89,8 +89,7 @@ class Variability:
 def check_repeats(repeats: int, variability: Variability | None) -> int:
     """Check a number of runs per case: an integer 1-10000, more than one only with noise,
     and repeat r's seed (``variability.seed + r``) a seed too (at most :data:`MAX_SEED`)."""
-    if isinstance(repeats, bool) or not isinstance(repeats, int) or not 1 <= repeats <= 10000:
-        raise PushRecoveryError(f"repeats = {repeats!r}: must be an integer from 1 to 10000")
+    repeats = check_int(f"repeats = {repeats!r}", repeats, 1, 10000)  # a numpy integer too
     if repeats > 1 and (variability is None or not variability.active):
         raise PushRecoveryError(
             f"repeats = {repeats} without noise would repeat identical runs: "
