@@ -6,9 +6,12 @@ Each control tick (Fig. 2, right):
    DtB, TtBoS, MoS (:mod:`pushrecovery.balance.support`).
 2. **Locomotion state machine** — stand, or step with the right / left leg
    (:mod:`pushrecovery.stepping.state_machine`), the leg chosen from where the CoM is
-   heading; lateral steps are side steps or crossover steps.
+   heading (:mod:`pushrecovery.stepping.leg_choice`); lateral steps are side steps or
+   crossover steps.
 3. **Foot trajectory** — target and StepTime from the CoM velocity at the trigger
-   (eqs. 6-7), swing path and height spline (Fig. 5), closing step.
+   (eqs. 6-7, :mod:`pushrecovery.stepping.foot_target`) blended with the XCoM predicted
+   at touch-down plus a margin (:mod:`pushrecovery.stepping.capture`), swing path and
+   height spline (Fig. 5, :mod:`pushrecovery.stepping.swing`), closing step.
 4. **Inverse kinematics** — the swing leg follows the trajectory; the stance leg is
    solved in reverse so the pelvis carries the CoM toward the midpoint of the final foot
    positions (Fig. 6). The angles become PD targets, with stance and swing gain sets.
@@ -44,7 +47,9 @@ from pushrecovery.control.gravity import GravityCompensation
 from pushrecovery.control.wholebody import FootRootedChain, com_jacobian
 from pushrecovery.ik.leg import LegGeometry, leg_ik
 from pushrecovery.params import ModelParams
+from pushrecovery.stepping.capture import capture_offset, predicted_xcom, xcom_over_sole
 from pushrecovery.stepping.foot_target import StepPlan, heading_frame, plan_step, step_time
+from pushrecovery.stepping.leg_choice import LATERAL_RATIO, RESTEP_LATERAL_RATIO, choose_leg, steps_in
 from pushrecovery.stepping.state_machine import LocomotionStateMachine, Transition, other
 from pushrecovery.stepping.swing import SwingTrajectory, pass_point
 
@@ -72,19 +77,6 @@ CLOSING_INSIDE = 0.01
 CLOSING_SHIFT_MAX = 1.5
 
 
-#: a first step (before any step or relocated foot: LocomotionStateMachine.stepped) is
-#: lateral (the leg on the side the CoM heads, see _choose) when the CoM's sideways
-#: speed exceeds this fraction of its forward/backward speed. At 0.5 (until
-#: session 18) an oblique push's forward step was taken by the less-loaded leg on the
-#: other side and left the CoM beside the feet's line, creeping sideways for seconds;
-#: 0.35 / 0.4 / 0.45 brought those runs to rest alike (BENCHMARKS.md, session 18)
-LATERAL_RATIO = 0.4
-#: the same for a step from standing after a step: 0.4 there turned the re-steps of
-#: pushes from behind under sensory noise sideways, and 3 of 10 noisy runs of 200 N for
-#: 0.4 s fell where none had
-RESTEP_LATERAL_RATIO = 0.5
-#: sideways CoM speed [m/s] toward the stance foot above which a step is a quick step-in
-STEP_IN_SPEED = 0.1
 #: CoM speed [m/s] under which the after-step hold point stops following the CoM
 HOLD_LATCH_SPEED = 0.2
 #: fore-aft clearance [foot lengths] between the sole centres where a swing path crosses
@@ -304,42 +296,10 @@ class RecoveryController(Controller):
 
     # -- decisions ---------------------------------------------------------------------
     def _choose(self, vel, fz, sole, com) -> tuple[str, bool]:
-        """Swing leg and whether the step is a crossover, from where the CoM heads."""
-        fwd, right = heading_frame(self.yaw)
-        v_r = float(vel[:2] @ right)
+        """Swing leg and whether the step is a crossover, from where the CoM heads
+        (:func:`pushrecovery.stepping.leg_choice.choose_leg`)."""
         ratio = RESTEP_LATERAL_RATIO if self.sm.stepped else LATERAL_RATIO
-        if abs(v_r) > ratio * abs(float(vel[:2] @ fwd)) or abs(v_r) > self.p.crossover_speed:
-            # Lateral: the CoM loads the leg on the side of motion. Fast, the unloaded leg
-            # crosses in front of it (crossover); slower, the loaded leg steps straight
-            # out (a side step: lifting it puts the body on the other foot, which falls
-            # it further the way it goes, so the step lands wide, see _capture). The
-            # other side-step form, the unloaded leg first stepping in beside the loaded
-            # one, was tried and fell more often (BENCHMARKS.md).
-            toward = "r" if v_r > 0 else "l"
-            # From a wide stance with the CoM already past the middle of the feet (after
-            # a side step), the trailing foot steps in under the body: lifting the
-            # leading foot would leave the body on a foot it has moved away from.
-            sgn = 1.0 if v_r > 0 else -1.0
-            width = sgn * float((sole[toward][:2] - sole[other(toward)][:2]) @ right)
-            past = sgn * float((com[:2] - sole[other(toward)][:2]) @ right)
-            if width > 1.5 * self.hip_width and past > 0.5 * width:
-                return other(toward), False
-            if width < 0.0:
-                # legs crossed (after a crossover): the leg on the side of motion, now
-                # behind, uncrosses, stepping out on its own side of the crossing foot
-                return toward, False
-            if abs(v_r) > self.p.crossover_speed:
-                return other(toward), True
-            return toward, False
-        # forward / backward: the trailing foot (farther behind along the motion) steps;
-        # with the feet side by side, the less loaded one
-        speed = float(np.hypot(vel[0], vel[1]))
-        if speed > 1e-6:
-            u = vel[:2] / speed
-            behind = {s: -float(sole[s][:2] @ u) for s in SIDES}
-            if abs(behind["r"] - behind["l"]) > 0.03:
-                return ("r" if behind["r"] > behind["l"] else "l"), False
-        return ("r" if fz["r"] <= fz["l"] else "l"), False
+        return choose_leg(vel, sole, com, fz, self.yaw, self.hip_width, ratio, self.p.crossover_speed)
 
     def _start_step(self, side, crossover, t, d, com, vel, sole, closing=False, must_step=False):
         stance = other(side)
@@ -402,49 +362,20 @@ class RecoveryController(Controller):
         return True
 
     def _steps_in(self, side: str, vel) -> bool:
-        """Whether a step of ``side`` is a step-in: the CoM moves mostly sideways, toward
-        the other (stance) foot's side, faster than STEP_IN_SPEED."""
-        fwd, right = heading_frame(self.yaw)
-        v_in = (-1.0 if side == "r" else 1.0) * float(vel[:2] @ right)  # toward the stance side
-        return v_in > LATERAL_RATIO * abs(float(vel[:2] @ fwd)) and v_in > STEP_IN_SPEED
+        """Whether a step of ``side`` is a step-in (:func:`pushrecovery.stepping.leg_choice.steps_in`)."""
+        return steps_in(side, vel, self.yaw)
 
     def _capture(self, com, v_body, stance_sole, t_remaining: float):
-        """(XCoM predicted at touch-down, margin, weight) for :func:`plan_step`.
-
-        Linear inverted pendulum on the stance foot p: xi(t) = p + (xi_0 - p) e^(omega0 t).
-        """
-        w0 = self.omega0
-        vx, vy = float(v_body[0]), float(v_body[1])
-        x0, y0 = float(com[0]) + vx / w0, float(com[1]) + vy / w0  # XCoM now
-        # the pivot (CoP) is the point of the stance sole nearest the XCoM: the foot can put
-        # its centre of pressure anywhere on the sole
-        fx, fy = -math.sin(self.yaw), math.cos(self.yaw)  # heading_frame: forward, right
-        rx, ry = fy, -fx
-        sx, sy = float(stance_sole[0]), float(stance_sole[1])
-        hx, hy = self.foot_half
-        dr = min(max((x0 - sx) * rx + (y0 - sy) * ry, -hx), hx)
-        df = min(max((x0 - sx) * fx + (y0 - sy) * fy, -hy), hy)
-        px, py = sx + dr * rx + df * fx, sy + dr * ry + df * fy
-        grow = math.exp(w0 * max(t_remaining, 0.0))
-        xi = np.array([px + (x0 - px) * grow, py + (y0 - py) * grow])
-        # Hof's offset beyond the XCoM, along the motion: forward/backward and sideways
-        # parts with their own size (a lateral step must also stop the push that is
-        # still acting and the closing leg's swing, which a wider landing does)
-        speed = math.hypot(vx, vy)
-        ux, uy = (vx / speed, vy / speed) if speed > 1e-9 else (0.0, 0.0)
+        """(XCoM predicted at touch-down, margin, weight) for :func:`plan_step`
+        (:mod:`pushrecovery.stepping.capture`; the margins scale with H / 1.75 m)."""
+        xi = predicted_xcom(com, v_body, stance_sole, self.yaw, self.foot_half, self.omega0, t_remaining)
         scale = self.H / 1.75
-        mf = scale * self.p.capture_margin * (ux * fx + uy * fy)
-        ms = scale * self.p.capture_margin_side * (ux * rx + uy * ry)
-        margin = np.array([mf * fx + ms * rx, mf * fy + ms * ry])
+        margin = capture_offset(v_body, self.yaw, scale * self.p.capture_margin, scale * self.p.capture_margin_side)
         return xi, margin, self.p.w_capture
 
     def _over_sole(self, com, vel, sole_xy) -> bool:
-        """XCoM (com + v / omega0) inside the sole rectangle at ``sole_xy``, by CLOSING_INSIDE."""
-        fx, fy = -math.sin(self.yaw), math.cos(self.yaw)  # heading_frame: forward, right
-        dx = float(com[0]) + float(vel[0]) / self.omega0 - float(sole_xy[0])
-        dy = float(com[1]) + float(vel[1]) / self.omega0 - float(sole_xy[1])
-        hx, hy = self.foot_half
-        return abs(dx * fy - dy * fx) <= hx - CLOSING_INSIDE and abs(dx * fx + dy * fy) <= hy - CLOSING_INSIDE
+        """XCoM inside the sole rectangle at ``sole_xy``, by CLOSING_INSIDE."""
+        return xcom_over_sole(com, vel, sole_xy, self.yaw, self.foot_half, self.omega0, CLOSING_INSIDE)
 
     def _around(self, plan: StepPlan, stance_sole: np.ndarray) -> float | None:
         """Fore-aft offset from the start [m] of the point where the swing path crosses the
