@@ -191,8 +191,8 @@ def test_a_disk_that_fills_during_the_sweep_keeps_the_rows_written(tmp_path, mon
     out = tmp_path / "map"
     real = sweep._map
 
-    def map_then_full_disk(spec, cells, workers):
-        it = real(spec, cells, workers)
+    def map_then_full_disk(spec, cells, workers, scheduler=None):
+        it = real(spec, cells, workers, scheduler)
         yield next(it)
         raise OSError(errno.ENOSPC, "No space left on device")
 

@@ -207,6 +207,34 @@ def _add_sim_args(p: argparse.ArgumentParser) -> None:
     )
 
 
+SCHEDULER_HELP = "dask.distributed scheduler address, e.g. tcp://HOST:8786: run on its workers (--workers unused)"
+
+
+@contextlib.contextmanager
+def _cluster(args):
+    """The dask client of ``--scheduler`` for the length of the block (None without the
+    option); connecting is checked here, before any output is written."""
+    address = getattr(args, "scheduler", None)
+    if address is None:
+        yield None
+        return
+    if not address.strip():
+        raise PushRecoveryError("--scheduler '': the address is empty (give HOST:PORT, or leave the option out)")
+    from pushrecovery.sim.pool import dask_client
+
+    client, _owned = dask_client(address)
+    try:
+        yield client
+    finally:
+        with contextlib.suppress(Exception):
+            client.close()
+
+
+def _where(args) -> str:
+    """How the runs ran, for the closing line: local workers or the cluster."""
+    return f"on the dask cluster at {args.scheduler}" if args.scheduler else f"with {args.workers} worker(s)"
+
+
 def _add_variability_args(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("variability (sensory and motor noise; default off: deterministic)")
     g.add_argument("--seed", type=_seed, help="seed of the noise (default 0)")
@@ -310,6 +338,7 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--mass", type=_number, default=70.0, help="body mass [kg] (default 70)")
     w.add_argument("--params", type=_path, help=PARAMS_HELP)
     w.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="worker processes (default: all cores)")
+    w.add_argument("--scheduler", help=SCHEDULER_HELP)
     w.add_argument("--out", required=True, type=_path, help="output folder (sweep.csv, sweep.json, balance_map.png)")
     w.add_argument(
         "--repeats", type=int, default=1, help="runs per cell, seeds seed, seed+1, ... (needs noise; default 1)"
@@ -328,6 +357,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     b.add_argument("--params", type=_path, help=PARAMS_HELP)
     b.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="worker processes (default: all cores)")
+    b.add_argument("--scheduler", help=SCHEDULER_HELP)
     b.add_argument(
         "--sim-duration",
         dest="sim_duration",
@@ -351,6 +381,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     v.add_argument("--params", type=_path, help=PARAMS_HELP)
     v.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="worker processes (default: all cores)")
+    v.add_argument("--scheduler", help=SCHEDULER_HELP)
     v.add_argument("--limit", type=int, help="simulate only the first N trials (a quick look)")
     v.add_argument("--subjects", help="only these subjects (comma-separated ids), e.g. the held-out ones")
     v.add_argument(
@@ -423,7 +454,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument(
         "--workers", type=int, default=os.cpu_count() or 1, help="local worker processes (default: all cores)"
     )
-    c.add_argument("--scheduler", help="dask.distributed scheduler address (instead of local workers)")
+    c.add_argument("--scheduler", help=SCHEDULER_HELP)
     c.add_argument(
         "--sim-duration", dest="sim_duration", type=_number, default=5.0, help="simulated time [s] (default 5)"
     )
@@ -582,7 +613,14 @@ def _cmd_batch(args) -> int:
     from pushrecovery.analysis.batch import batch_spec, run_batch
 
     spec = batch_spec(Path(args.pushes), params_argument(args.params), _variability_argument(args), args.sim_duration)
-    csv_path = run_batch(spec, Path(args.out), workers=args.workers, progress=not args.quiet and sys.stderr.isatty())
+    with _cluster(args) as client:
+        csv_path = run_batch(
+            spec,
+            Path(args.out),
+            workers=args.workers,
+            progress=not args.quiet and sys.stderr.isatty(),
+            scheduler=client,
+        )
     if not args.quiet:
         counts = json.loads((Path(args.out) / "batch.json").read_text())["outcomes"]
         print(f"{len(spec.rows)} pushes: " + ", ".join(f"{n} {k}" for k, n in counts.items()))
@@ -617,7 +655,10 @@ def _cmd_sweep(args) -> int:
     import time
 
     t0 = time.perf_counter()
-    csv_path = run_sweep(spec, out, workers=args.workers, progress=not args.quiet and sys.stderr.isatty())
+    with _cluster(args) as client:
+        csv_path = run_sweep(
+            spec, out, workers=args.workers, progress=not args.quiet and sys.stderr.isatty(), scheduler=client
+        )
     wall = time.perf_counter() - t0
     from pushrecovery.push.push import direction_words
 
@@ -634,10 +675,7 @@ def _cmd_sweep(args) -> int:
             "without re-running them"
         ) from None
     if not args.quiet:
-        print(
-            f"{len(spec.cells())} runs, {wall:.1f} s with {args.workers} worker(s); wrote {csv_path} and "
-            f"{out / 'balance_map.png'}"
-        )
+        print(f"{len(spec.cells())} runs, {wall:.1f} s {_where(args)}; wrote {csv_path} and {out / 'balance_map.png'}")
     return 0
 
 
@@ -729,14 +767,16 @@ def _cmd_validate(args) -> int:
 
     t0 = time.perf_counter()
     noise = _variability_argument(args)
-    results = run_validation(
-        trials,
-        params,
-        workers=args.workers,
-        progress=not args.quiet and sys.stderr.isatty(),
-        variability=noise,
-        repeats=args.repeats,
-    )
+    with _cluster(args) as client:
+        results = run_validation(
+            trials,
+            params,
+            workers=args.workers,
+            progress=not args.quiet and sys.stderr.isatty(),
+            variability=noise,
+            repeats=args.repeats,
+            scheduler=client,
+        )
     summary = summarize(results, params)
     summary["variability"], summary["repeats"] = dataclasses.asdict(noise), args.repeats
     summary["run"] = _validation_provenance(args, path, every, [t.subject for t in trials])
@@ -771,7 +811,7 @@ def _cmd_validate(args) -> int:
     if not args.quiet:
         st = summary["step_trigger"]
         print(
-            f"{len(trials)} trials in {time.perf_counter() - t0:.1f} s with {args.workers} worker(s): step trigger "
+            f"{len(trials)} trials in {time.perf_counter() - t0:.1f} s {_where(args)}: step trigger "
             f"sensitivity {st['sensitivity']:.3f}, precision {st['precision']:.3f}, accuracy {st['accuracy']:.3f}; "
             f"wrote {out}/"
         )

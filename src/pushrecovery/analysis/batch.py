@@ -356,10 +356,10 @@ def _groups(spec: BatchSpec, rows: list[BatchRow]) -> list[list[BatchRow]]:
     return [g[j : j + GROUP_ROWS] for g in by_key.values() for j in range(0, len(g), GROUP_ROWS)]
 
 
-def _map(spec: BatchSpec, rows: list[BatchRow], workers: int) -> Iterable[dict]:
+def _map(spec: BatchSpec, rows: list[BatchRow], workers: int, scheduler=None) -> Iterable[dict]:
     from pushrecovery.sim.pool import map_groups
 
-    return map_groups(functools.partial(_run_rows, spec), _groups(spec, rows), workers)
+    return map_groups(functools.partial(_run_rows, spec), _groups(spec, rows), workers, scheduler)
 
 
 def read_batch(csv_path: str | Path) -> list[dict]:
@@ -394,8 +394,10 @@ def _read_done(csv_path: Path, spec: BatchSpec) -> dict[int, dict]:
     return done
 
 
-def run_batch(spec: BatchSpec, out: str | os.PathLike, workers: int = 1, progress: bool = True) -> Path:
-    """Run (or resume) the batch into folder ``out``; return the path of batch.csv."""
+def run_batch(spec: BatchSpec, out: str | os.PathLike, workers: int = 1, progress: bool = True, scheduler=None) -> Path:
+    """Run (or resume) the batch into folder ``out``; return the path of batch.csv. The
+    rows run in ``workers`` local processes, or on the dask cluster ``scheduler`` (an
+    address such as ``"tcp://host:8786"`` or a :class:`distributed.Client`)."""
     from pushrecovery.io.run_folder import folder_path
 
     check_instance("run_batch's spec", spec, BatchSpec, "build one with batch_spec(path)")
@@ -420,7 +422,15 @@ def run_batch(spec: BatchSpec, out: str | os.PathLike, workers: int = 1, progres
     done = _read_done(csv_path, spec)
     todo = [r for r in spec.rows if r.row not in done]
     append_rows(
-        out, created, csv_path, spec.columns, _map(spec, todo, workers), len(spec.rows), len(todo), "batch", progress
+        out,
+        created,
+        csv_path,
+        spec.columns,
+        _map(spec, todo, workers, scheduler),
+        len(spec.rows),
+        len(todo),
+        "batch",
+        progress,
     )
     # all done: the table's order, and the outcome counts in the description
     rows = read_batch(csv_path)

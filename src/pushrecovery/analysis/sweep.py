@@ -301,8 +301,10 @@ def _read_done(
     return done
 
 
-def run_sweep(spec: SweepSpec, out: str | os.PathLike, workers: int = 1, progress: bool = True) -> Path:
-    """Run (or resume) the sweep into folder ``out``; return the CSV path."""
+def run_sweep(spec: SweepSpec, out: str | os.PathLike, workers: int = 1, progress: bool = True, scheduler=None) -> Path:
+    """Run (or resume) the sweep into folder ``out``; return the CSV path. The cells run
+    in ``workers`` local processes, or on the dask cluster ``scheduler`` (an address such
+    as ``"tcp://host:8786"`` or a :class:`distributed.Client`)."""
     check_instance("run_sweep's spec", spec, SweepSpec)
     workers = check_int(f"workers = {workers!r}", workers, 1)
     out = folder_path(out, "run_sweep")
@@ -315,7 +317,15 @@ def run_sweep(spec: SweepSpec, out: str | os.PathLike, workers: int = 1, progres
     done = _read_done(csv_path, spec.cells())
     todo = [c for c in spec.cells() if c not in done]
     append_rows(
-        out, created, csv_path, COLUMNS, _map(spec, todo, workers), len(spec.cells()), len(todo), "sweep", progress
+        out,
+        created,
+        csv_path,
+        COLUMNS,
+        _map(spec, todo, workers, scheduler),
+        len(spec.cells()),
+        len(todo),
+        "sweep",
+        progress,
     )
     return csv_path
 
@@ -335,10 +345,10 @@ def _older_fields_filled(old: dict, meta: dict) -> dict:
     return old
 
 
-def _map(spec: SweepSpec, cells: list[tuple[float, float, int]], workers: int) -> Iterable[dict]:
+def _map(spec: SweepSpec, cells: list[tuple[float, float, int]], workers: int, scheduler=None) -> Iterable[dict]:
     from pushrecovery.sim.pool import map_groups
 
-    return map_groups(functools.partial(_run_cells, spec), _groups(spec, cells), workers)
+    return map_groups(functools.partial(_run_cells, spec), _groups(spec, cells), workers, scheduler)
 
 
 def read_sweep(csv_path: Path) -> list[dict]:

@@ -41,7 +41,6 @@ import dataclasses
 import json
 import math
 from collections import defaultdict
-from concurrent.futures import as_completed
 from pathlib import Path
 
 import numpy as np
@@ -108,6 +107,11 @@ GROUP_TRIALS = 8
 def _simulate_trial(trial: Trial, params: ModelParams, variability=None) -> dict:
     """One trial's simulation and comparison row (runs in a worker)."""
     return _simulate_trials((trial,), params, variability)[0]
+
+
+def _simulate_job(job: tuple) -> list[dict]:
+    """:func:`_simulate_trials` of one task, ``(trials, params, variability)``."""
+    return _simulate_trials(*job)
 
 
 def _simulate_trials(trials: tuple[Trial, ...], params: ModelParams, variability=None) -> list[dict]:
@@ -216,9 +220,12 @@ def run_validation(
     progress: bool = False,
     variability: Variability | None = None,
     repeats: int = 1,
+    scheduler=None,
 ) -> list[dict]:
     """Simulate every trial (``repeats`` times, seeds ``variability.seed`` + r); results
-    in the trials' order, each that of its first run with the step probability over all."""
+    in the trials' order, each that of its first run with the step probability over all.
+    ``workers`` local processes, or the workers of the dask cluster ``scheduler`` (an
+    address such as ``"tcp://host:8786"`` or a :class:`distributed.Client`)."""
     workers = check_int(f"workers = {workers!r}", workers, 1)
     if isinstance(trials, str | bytes) or not hasattr(trials, "__iter__"):
         raise PushRecoveryError(f"run_validation needs a list of trials (load_trials), got {short_repr(trials)}")
@@ -247,25 +254,15 @@ def run_validation(
         from tqdm import tqdm
 
         bar = tqdm(total=len(trials) * repeats, desc="validate", unit="run")
-    if workers == 1:
-        for idx, r, v in tasks:
-            for i, res in zip(idx, _simulate_trials(tuple(trials[i] for i in idx), params, v), strict=True):
-                runs[i, r] = res
-            if bar is not None:
-                bar.update(len(idx))
-    else:
-        from pushrecovery.sim.pool import process_pool
+    from pushrecovery.sim.pool import completed
 
-        with process_pool(workers) as ex:
-            futs = {
-                ex.submit(_simulate_trials, tuple(trials[i] for i in idx), params, v): (idx, r) for idx, r, v in tasks
-            }
-            for fut in as_completed(futs):
-                idx, r = futs[fut]
-                for i, res in zip(idx, fut.result(), strict=True):
-                    runs[i, r] = res
-                if bar is not None:
-                    bar.update(len(idx))
+    jobs = [(tuple(trials[i] for i in idx), params, v) for idx, _r, v in tasks]
+    for k, results in completed(_simulate_job, jobs, workers, scheduler, lost="run the same command again"):
+        idx, r, _v = tasks[k]
+        for i, res in zip(idx, results, strict=True):
+            runs[i, r] = res
+        if bar is not None:
+            bar.update(len(idx))
     if bar is not None:
         bar.close()
     results = []

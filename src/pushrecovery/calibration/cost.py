@@ -62,7 +62,7 @@ import numpy as np
 from pushrecovery.data.trials import Trial, indices_by_body
 from pushrecovery.errors import PushRecoveryError, check_int
 from pushrecovery.params import ModelParams, bounds_of
-from pushrecovery.sim.pool import open_pool, stop_pool
+from pushrecovery.sim.pool import dask_client, is_lost_cluster, lost_scheduler, open_pool, stop_pool
 
 FAILED_OUTCOMES = ("fell", "diverged")
 
@@ -326,12 +326,8 @@ class LocalEvaluator:
         return f"LocalEvaluator(workers={self.workers})"
 
 
-def _lost_scheduler(exc: BaseException) -> str:
-    text = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-    return (
-        f"lost the dask scheduler or its workers ({text[:200]}); a calibration keeps its last checkpoint: "
-        "run the same command again to resume"
-    )
+#: what to do after a lost cluster, in a calibration
+_RESUME = "a calibration keeps its last checkpoint: run the same command again to resume"
 
 
 class DaskEvaluator:
@@ -348,22 +344,9 @@ class DaskEvaluator:
     def __init__(self, client) -> None:
         from distributed import Client
 
-        if isinstance(client, Client):
-            self.client, self._owned = client, False
-        elif isinstance(client, str):
-            try:
-                self.client, self._owned = Client(client), True
-            except (OSError, TimeoutError) as exc:
-                raise PushRecoveryError(
-                    f"cannot reach the dask scheduler at {client!r}: {exc}; start one (dask scheduler) or leave "
-                    "out --scheduler to use local processes"
-                ) from None
-            except (ValueError, TypeError) as exc:  # not an address: no port, an unknown protocol
-                raise PushRecoveryError(
-                    f"--scheduler {client!r} is not a scheduler address ({exc}); give one as tcp://HOST:PORT"
-                ) from None
-        else:
+        if not isinstance(client, Client | str):
             raise PushRecoveryError(f"DaskEvaluator needs a distributed.Client or a scheduler address, got {client!r}")
+        self.client, self._owned = dask_client(client)
 
     def map(self, fn: Callable, tasks: Sequence) -> list:
         """``[fn(t) for t in tasks]`` on the cluster, in task order."""
@@ -373,11 +356,9 @@ class DaskEvaluator:
         futures = self.client.map(fn, tasks, pure=False)
         try:
             return self.client.gather(futures)
-        except (OSError, TimeoutError) as exc:
-            raise PushRecoveryError(_lost_scheduler(exc)) from None
-        except Exception as exc:  # distributed's own: a cancelled future, a closed comm
-            if type(exc).__module__.startswith("distributed"):
-                raise PushRecoveryError(_lost_scheduler(exc)) from None
+        except Exception as exc:  # distributed's own (a cancelled future, a closed comm), or a lost connection
+            if is_lost_cluster(exc):
+                raise PushRecoveryError(lost_scheduler(exc, _RESUME)) from None
             raise
 
     def close(self) -> None:

@@ -1,4 +1,5 @@
-"""Worker processes for many simulations: a pool of forked processes that stops at once.
+"""Worker processes for many simulations: a pool of forked processes that stops at once,
+or the workers of a ``dask.distributed`` cluster.
 
 Simulations are CPU-bound Python, so parallel runs go to processes. They are forked
 (on POSIX): a worker starts from the parent's imported modules and costs no start-up;
@@ -7,6 +8,11 @@ each compiles a body's model on its first task. :func:`open_pool` returns a
 waiting for the tasks still queued (a ``with`` block of the executor waits for all of
 them: an interrupted ``validate`` went on for 80 s) and terminates the workers' running
 tasks, whose results nobody will read.
+
+With a scheduler address (``tcp://host:8786``) or a :class:`distributed.Client`,
+:func:`completed` sends the same tasks to a cluster instead (:func:`dask_client`); its
+workers must import the same version of pushrecovery. A task's result does not depend on
+where it ran: the simulations are deterministic.
 """
 
 from __future__ import annotations
@@ -47,19 +53,100 @@ def process_pool(workers: int) -> Iterator[ProcessPoolExecutor]:
     pool.shutdown(wait=True)
 
 
-def map_groups(fn: Callable[[list], list], groups: list[list], workers: int) -> Iterable:
-    """The items of ``fn(group)`` for every group: in this process where ``workers`` is 1
-    or there is one group at most (in order), else in a :func:`process_pool` of
-    ``workers``, as the groups finish. ``fn`` must be picklable (a module-level function,
-    or a ``functools.partial`` of one); each worker builds its character on its first
-    group (sweep cells, batch rows)."""
-    if workers == 1 or len(groups) <= 1:
-        for g in groups:
-            yield from fn(g)
+def dask_client(scheduler):
+    """(client, owned): ``scheduler`` itself if it is a :class:`distributed.Client`
+    (owned False: the caller's to close), else a new client connected to the address
+    ``scheduler`` (owned True); a one-line error where none answers there."""
+    from distributed import Client
+
+    from pushrecovery.errors import PushRecoveryError, short_repr
+
+    if isinstance(scheduler, Client):
+        return scheduler, False
+    if not isinstance(scheduler, str) or not scheduler.strip():
+        raise PushRecoveryError(
+            f"scheduler = {short_repr(scheduler)}: give a dask scheduler address as tcp://HOST:PORT "
+            "or a distributed.Client"
+        )
+    try:
+        return Client(scheduler), True
+    except (OSError, TimeoutError) as exc:
+        raise PushRecoveryError(
+            f"cannot reach the dask scheduler at {scheduler!r}: {exc}; start one (dask scheduler) or leave "
+            "out --scheduler to use local processes"
+        ) from None
+    except (ValueError, TypeError) as exc:  # not an address: no port, an unknown protocol
+        raise PushRecoveryError(
+            f"--scheduler {scheduler!r} is not a scheduler address ({exc}); give one as tcp://HOST:PORT"
+        ) from None
+
+
+def lost_scheduler(exc: BaseException, then: str) -> str:
+    """The one-line message for a cluster lost mid-run (``then``: what the user can do)."""
+    text = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    return f"lost the dask scheduler or its workers ({text[:200]}); {then}"
+
+
+def is_lost_cluster(exc: BaseException) -> bool:
+    """An error of the cluster itself (a lost connection, a cancelled future), not a task's."""
+    return isinstance(exc, OSError | TimeoutError) or type(exc).__module__.startswith("distributed")
+
+
+def completed(
+    fn: Callable, tasks: list, workers: int, scheduler=None, lost: str = "run the same command again"
+) -> Iterator[tuple[int, object]]:
+    """``(i, fn(tasks[i]))`` for every task, as the tasks finish: in this process where
+    ``workers`` is 1 or there is one task at most (in order), on the dask cluster of
+    ``scheduler`` where one is given (an address or a Client), else in a
+    :func:`process_pool` of ``workers``. ``fn`` must be picklable (a module-level
+    function, or a ``functools.partial`` of one). A lost cluster is a one-line error
+    (:func:`lost_scheduler`, ending with ``lost``); the tasks not yet done are cancelled
+    when the caller stops early."""
+    if scheduler is not None:
+        yield from _dask_completed(fn, tasks, scheduler, lost)
+        return
+    if workers == 1 or len(tasks) <= 1:
+        for i, t in enumerate(tasks):
+            yield i, fn(t)
         return
     from concurrent.futures import as_completed
 
     with process_pool(workers) as ex:
-        futs = [ex.submit(fn, g) for g in groups]
+        futs = {ex.submit(fn, t): i for i, t in enumerate(tasks)}
         for fut in as_completed(futs):
-            yield from fut.result()
+            yield futs[fut], fut.result()
+
+
+def _dask_completed(fn: Callable, tasks: list, scheduler, lost: str) -> Iterator[tuple[int, object]]:
+    from distributed import as_completed
+
+    from pushrecovery.errors import PushRecoveryError
+
+    client, owned = dask_client(scheduler)
+    futs: dict = {}
+    try:
+        futs = {client.submit(fn, t, pure=False): i for i, t in enumerate(tasks)}
+        for fut in as_completed(list(futs)):
+            try:
+                result = fut.result()
+            except Exception as exc:
+                if is_lost_cluster(exc):
+                    raise PushRecoveryError(lost_scheduler(exc, lost)) from None
+                raise
+            yield futs[fut], result
+    except (OSError, TimeoutError) as exc:
+        raise PushRecoveryError(lost_scheduler(exc, lost)) from None
+    finally:
+        with contextlib.suppress(Exception):
+            client.cancel([f for f in futs if not f.done()])
+        if owned:
+            with contextlib.suppress(Exception):
+                client.close()
+
+
+def map_groups(fn: Callable[[list], list], groups: list[list], workers: int, scheduler=None) -> Iterable:
+    """The items of ``fn(group)`` for every group, as the groups finish
+    (:func:`completed`: here, in local processes, or on the cluster of ``scheduler``);
+    each worker builds its character on its first group (sweep cells, batch rows)."""
+    for _i, items in completed(fn, groups, workers, scheduler):
+        yield from items

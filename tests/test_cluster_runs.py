@@ -1,0 +1,120 @@
+"""validate, sweep and batch on a dask.distributed cluster give what local processes give
+(a LocalCluster on loopback), and a cluster that cannot be reached is a one-line error
+that writes nothing."""
+
+from __future__ import annotations
+
+import csv
+import operator
+
+import pytest
+
+from conftest import run_cli
+from pushrecovery.analysis.batch import batch_spec, run_batch
+from pushrecovery.analysis.sweep import SweepSpec, run_sweep
+from pushrecovery.analysis.validate import run_validation
+from pushrecovery.data.trials import load_trials
+from pushrecovery.errors import PushRecoveryError
+from pushrecovery.params import default_params
+from pushrecovery.sim.pool import completed
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None) as c:
+        yield c
+
+
+def _synthetic_table(tmp_path):
+    from test_trials import SYNTH, write_table
+
+    return write_table(tmp_path / "trials.csv", SYNTH)
+
+
+def _rows(path):
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_completed_yields_every_task_once_with_its_index(cluster):
+    tasks = [3, -1, 4, -1, 5]
+    here = dict(completed(abs, tasks, 1))
+    procs = dict(completed(abs, tasks, 2))
+    remote = dict(completed(abs, tasks, 2, cluster.scheduler_address))
+    assert here == procs == remote == {0: 3, 1: 1, 2: 4, 3: 1, 4: 5}
+
+
+def test_a_task_error_on_the_cluster_is_the_task_error(cluster):
+    with pytest.raises(ZeroDivisionError):
+        list(completed(lambda x: 1 / x, [1, 0], 2, cluster.scheduler_address))
+
+
+def test_validate_on_the_cluster_gives_the_local_rows(tmp_path, cluster):
+    trials = load_trials(_synthetic_table(tmp_path))
+    params = default_params()
+    local = run_validation(trials, params, workers=1)
+    remote = run_validation(trials, params, workers=2, scheduler=cluster.scheduler_address)
+    assert [r["row"] for r in remote] == [r["row"] for r in local]
+
+
+def test_sweep_and_batch_on_the_cluster_give_the_local_tables(tmp_path, cluster):
+    spec = SweepSpec(forces=(40.0, 160.0), durations=(0.4,), angle=90.0)
+    a = run_sweep(spec, tmp_path / "local", workers=1, progress=False)
+    b = run_sweep(spec, tmp_path / "remote", workers=2, progress=False, scheduler=cluster.scheduler_address)
+    # a sweep appends its cells as they finish: the same rows, in any order
+    key = operator.itemgetter("force_N", "duration_s", "seed")
+    assert sorted(_rows(a), key=key) == sorted(_rows(b), key=key) and len(_rows(a)) == 2
+    table = tmp_path / "pushes.csv"
+    table.write_text("height,mass,force,duration,angle\n1.70,70,50,0.4,90\n1.60,60,120,0.4,0\n")
+    c = run_batch(batch_spec(table), tmp_path / "blocal", workers=1, progress=False)
+    d = run_batch(
+        batch_spec(table), tmp_path / "bremote", workers=2, progress=False, scheduler=cluster.scheduler_address
+    )
+    assert _rows(c) == _rows(d) and len(_rows(c)) == 2
+
+
+def test_the_cli_runs_a_sweep_on_the_cluster_and_says_so(tmp_path, cluster):
+    out = tmp_path / "map"
+    rc, stdout, err = run_cli(
+        ["sweep", "--forces", "40:80:40", "--durations", "0.4:0.4:0.1", "--scheduler", cluster.scheduler_address]
+        + ["--out", out, "--quiet"]
+    )
+    assert rc == 0, err
+    assert (out / "sweep.csv").exists() and (out / "balance_map.png").exists()
+    rc, stdout, err = run_cli(
+        ["validate", "--trials", _synthetic_table(tmp_path), "--scheduler", cluster.scheduler_address]
+        + ["--trajectory-runs", "0", "--out", tmp_path / "v"]
+    )
+    assert rc == 0, err
+    assert f"on the dask cluster at {cluster.scheduler_address}" in stdout
+
+
+@pytest.mark.parametrize("command", ["sweep", "batch", "validate"])
+def test_an_unreachable_or_malformed_scheduler_is_a_one_line_error_and_writes_nothing(tmp_path, command):
+    import dask
+    import distributed  # noqa: F401  (its config defaults must exist before they are overridden and restored)
+
+    table = tmp_path / "pushes.csv"
+    table.write_text("force,duration\n50,0.4\n")
+    args = {
+        "sweep": ["sweep", "--forces", "40:80:40", "--durations", "0.4:0.4:0.1"],
+        "batch": ["batch", "--pushes", table],
+        "validate": ["validate", "--trials", _synthetic_table(tmp_path), "--trajectory-runs", "0"],
+    }[command]
+    for address, fragment in (
+        ("tcp://127.0.0.1:1", "cannot reach the dask scheduler at 'tcp://127.0.0.1:1'"),
+        ("notanaddress", "--scheduler 'notanaddress' is not a scheduler address"),
+        ("", "--scheduler '': the address is empty"),
+    ):
+        out = tmp_path / f"out_{command}"
+        with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
+            rc, stdout, err = run_cli([*args, "--scheduler", address, "--out", out])
+        assert rc == 2 and stdout == "" and err.count("\n") == 1, err
+        assert fragment in err and not out.exists()
+
+
+def test_the_library_names_a_bad_scheduler():
+    with pytest.raises(PushRecoveryError, match="give a dask scheduler address"):
+        list(completed(abs, [1], 1, scheduler=3))
