@@ -20,7 +20,8 @@ Each control tick (Fig. 2, right):
    weight on the stance leg, velocity compensation and CoM driving (eqs. 11-12) from
    the stance foot to the head (:mod:`pushrecovery.control.wholebody`); in double
    stance velocity compensation through both legs and, once the character has stepped,
-   CoM driving toward the hold point, F = a_hold (m/70 kg) (x_hold - x_CoM) (ours).
+   CoM driving toward the hold point, F = a_hold (m/70 kg) (x_hold - x_CoM) (ours,
+   :mod:`pushrecovery.control.hold`).
 
 Only joint torques come out; the feet's stickiness S is the shoe-floor friction of the
 contact model, set once per run.
@@ -44,6 +45,7 @@ from pushrecovery.body.sensors import SensorMap
 from pushrecovery.control.base import FALLEN, STANDING, Command, Controller
 from pushrecovery.control.gains import gain_scale, joint_kind
 from pushrecovery.control.gravity import GravityCompensation
+from pushrecovery.control.hold import hold_point
 from pushrecovery.control.wholebody import FootRootedChain, com_jacobian
 from pushrecovery.ik.leg import LegGeometry, leg_ik
 from pushrecovery.params import ModelParams
@@ -77,8 +79,6 @@ CLOSING_INSIDE = 0.01
 CLOSING_SHIFT_MAX = 1.5
 
 
-#: CoM speed [m/s] under which the after-step hold point stops following the CoM
-HOLD_LATCH_SPEED = 0.2
 #: fore-aft clearance [foot lengths] between the sole centres where a swing path crosses
 #: the stance foot's line (see _around; session 6's DETOUR was a bulge): shank capsules
 #: 0.04 H across plus a margin
@@ -716,29 +716,17 @@ class RecoveryController(Controller):
         # than jumping there at touch-down: a jump of 20 cm saturated the ankles, tipped
         # the feet and re-triggered steps. Once it has arrived, the targets depend only on
         # where the feet are planted and are recomputed only when a foot moves (1 mm).
-        ar, al = d.xpos[self.foot_body["r"]][:2], d.xpos[self.foot_body["l"]][:2]
-        mid = 0.5 * (ar + al) + self.com_rel0
-        if self._shift is not None:
-            # weight shift before a closing step: the CoM over the lead foot
-            mid = (al if self._shift == "r" else ar) + self.com_rel0
-        elif self.sm.stepped and self.p.ds_hold < 0.5:
-            # Going beyond the paper: after a step the CoM is not pulled back to the feet's
-            # midpoint (which walked the body back over its trailing foot and into a
-            # backward step) but held where it is along the line between the feet, at
-            # least ds_hold of their distance from either foot; velocity compensation
-            # brings it to rest there.
-            e = al - ar
-            L = math.hypot(e[0], e[1])
-            if L > 1e-6:
-                e = e / L
-                lim = 0.5 - self.p.ds_hold
-                if self._hold is not None:
-                    a = self._hold
-                else:
-                    a = min(max(float((com[:2] - mid) @ e) / L, -lim), lim)
-                    if math.hypot(float(vel[0]), float(vel[1])) < HOLD_LATCH_SPEED:
-                        self._hold = a  # slow: the hold stops following the CoM
-                mid = mid + a * L * e
+        mid, self._hold = hold_point(
+            d.xpos[self.foot_body["r"]],
+            d.xpos[self.foot_body["l"]],
+            com,
+            vel,
+            self.com_rel0,
+            self.sm.stepped,
+            self.p.ds_hold,
+            self._hold,
+            self._shift,
+        )
         goal = mid + self.com_off0
         if self._ds_pel is None:
             self._ds_pel = d.xpos[self.pelvis][:2].copy()
