@@ -302,8 +302,9 @@ def write_params(params: ModelParams, path, header: str = "") -> None:
     check_instance("write_params' params", params, ModelParams)
     if not isinstance(header, str):
         raise PushRecoveryError(f"write_params' header must be a string, got {header!r}")
-    clean = "".join(c if c in "\n\t" or ord(c) >= 32 and ord(c) != 127 else " " for c in header)
-    lines = [f"# {h}" for h in clean.splitlines()] + ["[params]"]
+    from pushrecovery.io.scenario_file import comment_lines
+
+    lines = [*comment_lines(header), "[params]"]
     for n in ModelParams.names():
         b = BOUNDS[n]
         lines.append(f"{n} = {float(getattr(params, n))!r}  # [{b.unit}] {b.doc}")

@@ -23,7 +23,7 @@ from pathlib import Path
 
 from pushrecovery.errors import PushRecoveryError, short_repr
 
-RUN_FILES = ("summary.json", "trajectory.csv", "model.xml", "plot.png", "video.mp4")
+RUN_FILES = ("summary.json", "scenario.toml", "trajectory.csv", "model.xml", "plot.png", "video.mp4")
 #: hidden file (JSON) that lists the outputs pushrecovery wrote into a folder: of the files
 #: a run does not write again, only those it lists are removed (never a file of the user's)
 MARKER = ".pushrecovery"
@@ -354,6 +354,14 @@ def write_run(result, out: Path, output, progress: bool = False) -> Path:
 
     with staged_output(out, owned=RUN_FILES) as tmp:
         (tmp / "summary.json").write_text(json.dumps(_jsonable(result.summary), indent=2) + "\n")
+        from pushrecovery import __version__
+        from pushrecovery.io.scenario_file import scenario_toml
+
+        header = (
+            f"the scenario of this run, written by pushrecovery {__version__}; the same run again:\n"
+            f"pushrecovery simulate --config {out / 'scenario.toml'} --out OTHER_FOLDER"
+        )
+        (tmp / "scenario.toml").write_text(scenario_toml(result.scenario, output, header), encoding="utf-8")
         write_trajectory(result.recording, tmp / "trajectory.csv")
         # the model as the run left it: the PD gains and the soles' friction its controller set
         ch, ev = result.character, result.events
