@@ -16,14 +16,14 @@ from pushrecovery.analysis.validate import run_validation
 from pushrecovery.data.trials import load_trials
 from pushrecovery.errors import PushRecoveryError
 from pushrecovery.params import default_params
-from pushrecovery.sim.pool import completed
+from pushrecovery.sim.pool import completed, worker_characters
 
 
 @pytest.fixture(scope="module")
 def cluster():
     from distributed import LocalCluster
 
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None) as c:
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=":0") as c:
         yield c
 
 
@@ -46,9 +46,12 @@ def test_completed_yields_every_task_once_with_its_index(cluster):
     assert here == procs == remote == {0: 3, 1: 1, 2: 4, 3: 1, 4: 5}
 
 
-def test_a_task_error_on_the_cluster_is_the_task_error(cluster):
+def test_a_task_error_on_the_cluster_is_the_task_error(cluster, tmp_path):
     with pytest.raises(ZeroDivisionError):
         list(completed(lambda x: 1 / x, [1, 0], 2, cluster.scheduler_address))
+    # an OSError of the task's own is not a lost cluster
+    with pytest.raises(FileNotFoundError):
+        list(completed(open, [str(tmp_path / "missing.csv")], 2, cluster.scheduler_address))
 
 
 def test_validate_on_the_cluster_gives_the_local_rows(tmp_path, cluster):
@@ -73,6 +76,42 @@ def test_sweep_and_batch_on_the_cluster_give_the_local_tables(tmp_path, cluster)
         batch_spec(table), tmp_path / "bremote", workers=2, progress=False, scheduler=cluster.scheduler_address
     )
     assert _rows(c) == _rows(d) and len(_rows(c)) == 2
+
+
+def test_a_worker_with_several_threads_gives_the_local_rows(tmp_path):
+    """Tasks on the threads of one dask worker process run side by side: each thread must
+    have its own characters (a run writes its gains into the model), or they change each
+    other's runs."""
+    from distributed import LocalCluster
+
+    # 24 cells in 3 tasks, two at a time on the worker's threads (with one cache of
+    # characters for both threads, 9 of these 24 rows came out differently in one run;
+    # how many depends on how the threads interleave, hence the test below too)
+    spec = SweepSpec(forces=tuple(range(60, 201, 20)), durations=(0.3, 0.4, 0.5), angle=90.0)
+    a = run_sweep(spec, tmp_path / "local", workers=1, progress=False)
+    with LocalCluster(
+        n_workers=1, threads_per_worker=2, processes=True, host="127.0.0.1", dashboard_address=":0"
+    ) as threaded:
+        b = run_sweep(spec, tmp_path / "threads", workers=2, progress=False, scheduler=threaded.scheduler_address)
+    key = operator.itemgetter("force_N", "duration_s", "seed")
+    assert sorted(_rows(a), key=key) == sorted(_rows(b), key=key)
+    assert {r["outcome"] for r in _rows(a)} >= {"stepped"}  # runs that switch gain sets
+
+
+def test_each_thread_has_its_own_characters():
+    import threading
+
+    seen = []
+
+    def grab():
+        seen.append(worker_characters())
+
+    t = threading.Thread(target=grab)
+    t.start()
+    t.join()
+    grab()
+    assert seen[0] is not seen[1]
+    assert worker_characters() is worker_characters()
 
 
 def test_the_cli_runs_a_sweep_on_the_cluster_and_says_so(tmp_path, cluster):

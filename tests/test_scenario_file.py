@@ -80,3 +80,18 @@ def test_strings_and_numbers_are_written_as_toml_reads_them():
         toml_value(None)
     # a header's control characters cannot stand in a TOML comment: spaces
     assert tomllib.loads("\n".join(comment_lines("a\x00b\x1bc\nd")) + "\n") == {}
+
+
+def test_the_header_command_is_quoted_for_the_shell(tmp_path, character):
+    import shlex
+
+    r = simulate(Scenario(sim=SimConfig(duration=0.3)), character=character)
+    folder = r.save(tmp_path / "my run", {"video": False, "plots": False})
+    line = (folder / "scenario.toml").read_text(encoding="utf-8").splitlines()[1]
+    words = shlex.split(line.lstrip("# "))
+    assert words[:3] == ["pushrecovery", "simulate", "--config"] and words[3] == str(folder / "scenario.toml")
+
+
+def test_a_force_file_name_that_is_not_utf8_is_refused_before_the_run():
+    with pytest.raises(PushRecoveryError, match="its name is not valid UTF-8"):
+        PushConfig(profile="file", file="bad\udcff.csv")

@@ -205,6 +205,20 @@ def test_spm_panel_draws_the_t_curve_and_its_threshold():
         plot_spm_t(ax_t, x[:-1], spm)
 
 
+def test_spm_panel_ticks_stay_where_the_curve_goes():
+    """A t curve far beyond t* on one side only: the panel is logarithmic beyond ±t*, with
+    decade ticks on that side only (not widened to the other), and an infinite sample
+    does not break it."""
+    x = np.linspace(0.0, 1.0, 51)
+    spm = {"t": -500.0 * np.sin(np.pi * x) ** 2, "threshold": 3.0}
+    fig, ax, ax_t = curves_and_spm_axes(spm)
+    plot_spm_t(ax_t, x, spm)
+    assert ax_t.get_yscale() == "symlog"
+    assert max(ax_t.get_yticks()) <= 3.0 + 1e-9 and min(ax_t.get_yticks()) <= -100.0
+    spm["t"] = np.where(x == 0.5, np.inf, spm["t"])
+    plot_spm_t(curves_and_spm_axes(spm)[2], x, spm)
+
+
 def test_kappa_on_known_cases():
     """Cohen's kappa: 1 for identical labels, 0 where one labelling is constant, and a
     hand-computed case: 6 of 8 agree, both rates 1/2, p_e = 1/2, kappa = 0.5."""

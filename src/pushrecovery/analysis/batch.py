@@ -49,6 +49,7 @@ from pushrecovery.body.model import BodyConfig
 from pushrecovery.errors import PushRecoveryError, check_choice, check_instance, check_int, check_real, short_repr
 from pushrecovery.params import ModelParams, default_params
 from pushrecovery.push.push import DEFAULT_DURATION, PushConfig
+from pushrecovery.sim.pool import worker_characters
 from pushrecovery.sim.variability import Variability
 
 #: the columns a pushes table may have, and how each is read
@@ -305,9 +306,6 @@ def _seed(spec: BatchSpec, r: BatchRow) -> int:
     return r.seed if r.seed is not None else spec.variability.seed
 
 
-_WORKER_CHARACTER: dict = {}  # (body, physics) -> this worker's Character
-
-
 def _run_rows(spec: BatchSpec, rows: list[BatchRow]) -> list[dict]:
     """The batch.csv rows of ``rows``, in order."""
     from pushrecovery.api import Scenario, simulate_many
@@ -323,7 +321,7 @@ def _run_rows(spec: BatchSpec, rows: list[BatchRow]) -> list[dict]:
         for r in rows
     ]
     out = []
-    for r, res in zip(rows, simulate_many(scens, characters=_WORKER_CHARACTER), strict=True):
+    for r, res in zip(rows, simulate_many(scens, characters=worker_characters()), strict=True):
         s = res.summary
         rest, onset = s["time_to_rest_s"], s["first_step_onset_s"]
         # the last step's lift-off on the same clock as the first's (from the push onset)

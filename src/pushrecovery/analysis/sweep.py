@@ -41,6 +41,7 @@ from pushrecovery.errors import (
 from pushrecovery.io.run_folder import folder_path
 from pushrecovery.params import ModelParams, default_params
 from pushrecovery.sim.config import SimConfig
+from pushrecovery.sim.pool import worker_characters
 from pushrecovery.sim.variability import Variability, check_repeats
 
 COLUMNS = (
@@ -180,9 +181,6 @@ class SweepSpec:
         }
 
 
-_WORKER_CHARACTER: dict = {}  # (body, physics) -> this worker's Character (simulate_many's cache)
-
-
 #: most cells in one worker task: a task's cells with the same run length and seed
 #: share their quiet standing before the push; more would leave a worker idle at the end
 GROUP_CELLS = 8
@@ -226,7 +224,7 @@ def _run_cells(spec: SweepSpec, cells: list[tuple[float, float, int]]) -> list[d
         for force, duration, seed in cells
     ]
     rows = []
-    for (force, duration, seed), r in zip(cells, simulate_many(scens, characters=_WORKER_CHARACTER), strict=True):
+    for (force, duration, seed), r in zip(cells, simulate_many(scens, characters=worker_characters()), strict=True):
         s = r.summary
         rows.append(
             {

@@ -48,6 +48,7 @@ import numpy as np
 from pushrecovery.data.trials import CAPTURE_RATE, Trial, indices_by_body
 from pushrecovery.errors import PushRecoveryError, check_instance, check_int, short_repr
 from pushrecovery.params import ModelParams
+from pushrecovery.sim.pool import worker_characters
 from pushrecovery.sim.variability import Variability, check_repeats
 
 ROW_COLUMNS = (
@@ -95,7 +96,6 @@ EXERTIONS = (
     "ankle_dorsiflexion",
 )
 
-_CHARACTERS: dict = {}  # (body, physics) -> this worker's Character (simulate_many's cache)
 REF_BODY = (70.0, 1.70)  #: body (mass [kg], height [m]) of the torque-surface figures
 
 
@@ -124,7 +124,7 @@ def _simulate_trials(trials: tuple[Trial, ...], params: ModelParams, variability
     scens = [trial_scenario(trial, sim=trial_sim_config(), params=params) for trial in trials]
     if variability is not None:
         scens = [dataclasses.replace(scen, variability=variability) for scen in scens]
-    results = simulate_many(scens, characters=_CHARACTERS)
+    results = simulate_many(scens, characters=worker_characters())
     return [_trial_result(t, r) for t, r in zip(trials, results, strict=True)]
 
 

@@ -62,7 +62,7 @@ import numpy as np
 from pushrecovery.data.trials import Trial, indices_by_body
 from pushrecovery.errors import PushRecoveryError, check_int
 from pushrecovery.params import ModelParams, bounds_of
-from pushrecovery.sim.pool import dask_client, is_lost_cluster, lost_scheduler, open_pool, stop_pool
+from pushrecovery.sim.pool import dask_client, is_lost_cluster, lost_scheduler, open_pool, stop_pool, worker_characters
 
 FAILED_OUTCOMES = ("fell", "diverged")
 
@@ -162,8 +162,6 @@ def joint_stage_error(outcome: dict, weights: JointStageWeights) -> float:
 
 # ---------------------------------------------------------------- one simulation
 
-_CHARACTERS: dict = {}  # (body, physics) -> this worker's Character (simulate_many's cache)
-
 
 def simulate_task(task: tuple) -> dict:
     """Simulate one ``(trial, params, sim)`` task; return its outcome (runs in a worker).
@@ -195,7 +193,7 @@ def simulate_tasks(task: tuple) -> list[dict]:
     trials, params, sim = task
     scens = [trial_scenario(trial, sim=sim, params=params) for trial in trials]
     outs = []
-    for trial, scen, res in zip(trials, scens, simulate_many(scens, characters=_CHARACTERS), strict=True):
+    for trial, scen, res in zip(trials, scens, simulate_many(scens, characters=worker_characters()), strict=True):
         s, rec = res.summary, res.recording
         dt = rec.dt or 0.0
         mgh = scen.body.mass * 9.81 * scen.body.height
@@ -357,7 +355,7 @@ class DaskEvaluator:
         try:
             return self.client.gather(futures)
         except Exception as exc:  # distributed's own (a cancelled future, a closed comm), or a lost connection
-            if is_lost_cluster(exc):
+            if isinstance(exc, OSError | TimeoutError) or is_lost_cluster(exc):
                 raise PushRecoveryError(lost_scheduler(exc, _RESUME)) from None
             raise
 

@@ -354,12 +354,15 @@ def write_run(result, out: Path, output, progress: bool = False) -> Path:
 
     with staged_output(out, owned=RUN_FILES) as tmp:
         (tmp / "summary.json").write_text(json.dumps(_jsonable(result.summary), indent=2) + "\n")
+        import shlex
+
         from pushrecovery import __version__
         from pushrecovery.io.scenario_file import scenario_toml
 
+        again = shlex.quote(str(out / "scenario.toml")).encode("utf-8", "backslashreplace").decode("utf-8")
         header = (
             f"the scenario of this run, written by pushrecovery {__version__}; the same run again:\n"
-            f"pushrecovery simulate --config {out / 'scenario.toml'} --out OTHER_FOLDER"
+            f"pushrecovery simulate --config {again} --out OTHER_FOLDER"
         )
         (tmp / "scenario.toml").write_text(scenario_toml(result.scenario, output, header), encoding="utf-8")
         write_trajectory(result.recording, tmp / "trajectory.csv")

@@ -7,8 +7,9 @@ of the run's :class:`~pushrecovery.api.Scenario` is written whole, its numbers e
 (which a later calibration may change). What TOML cannot hold or a scenario file refuses
 is left out: ``None`` fields (the defaults they stand for), a force file's sample rate
 with another profile, an exponent with a profile other than the power sine, and the
-``[variability]`` table of a run without noise. A force file is written as an absolute
-path (a relative path in a scenario file is relative to the file's own folder).
+``[variability]`` table of a run without noise (its seed changes nothing). A force file
+is written as an absolute path (a relative path in a scenario file is relative to the
+file's own folder) and referenced, not copied: the run repeats while the file is unchanged.
 """
 
 from __future__ import annotations

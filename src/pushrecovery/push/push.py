@@ -108,6 +108,14 @@ class PushConfig:
                 object.__setattr__(self, "file", os.fspath(self.file))  # a Path: stored as its string
             if not isinstance(self.file, str):
                 raise PushRecoveryError(f"push file = {self.file!r}: must be a path (a string or a Path)")
+            try:
+                self.file.encode("utf-8")
+            except UnicodeEncodeError:
+                # bytes that are not UTF-8 in the name: no scenario file (TOML) can hold it
+                raise PushRecoveryError(
+                    f"push file = {self.file!r}: its name is not valid UTF-8, which a run's scenario.toml cannot "
+                    "hold; rename the file"
+                ) from None
         if self.profile == "file" and not self.file:
             raise PushRecoveryError("profile 'file' needs a force file: push.file (--force-file PATH)")
         if self.profile != "file" and self.file:

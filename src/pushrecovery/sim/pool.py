@@ -20,8 +20,23 @@ from __future__ import annotations
 import contextlib
 import multiprocessing as mp
 import os
+import threading
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor
+
+_LOCAL = threading.local()
+
+
+def worker_characters() -> dict:
+    """This thread's cache ``(body, physics) -> Character`` for
+    :func:`pushrecovery.api.simulate_many` (a worker compiles each body once). A run
+    writes into its character's model (the PD gains of each gain set, the soles'
+    friction), so two threads must never share one: a dask worker runs its tasks on
+    several threads, and each thread gets a cache of its own."""
+    cache = getattr(_LOCAL, "characters", None)
+    if cache is None:
+        cache = _LOCAL.characters = {}
+    return cache
 
 
 def open_pool(workers: int) -> ProcessPoolExecutor:
@@ -88,8 +103,9 @@ def lost_scheduler(exc: BaseException, then: str) -> str:
 
 
 def is_lost_cluster(exc: BaseException) -> bool:
-    """An error of the cluster itself (a lost connection, a cancelled future), not a task's."""
-    return isinstance(exc, OSError | TimeoutError) or type(exc).__module__.startswith("distributed")
+    """An error of the cluster itself (a closed connection, a cancelled future: the
+    exceptions of ``distributed``), not one a task raised."""
+    return type(exc).__module__.startswith("distributed")
 
 
 def completed(
@@ -125,17 +141,19 @@ def _dask_completed(fn: Callable, tasks: list, scheduler, lost: str) -> Iterator
     client, owned = dask_client(scheduler)
     futs: dict = {}
     try:
-        futs = {client.submit(fn, t, pure=False): i for i, t in enumerate(tasks)}
-        for fut in as_completed(list(futs)):
+        try:
+            futs = {client.submit(fn, t, pure=False): i for i, t in enumerate(tasks)}
+            done = as_completed(list(futs))
+        except (OSError, TimeoutError) as exc:  # the client's connection, not a task
+            raise PushRecoveryError(lost_scheduler(exc, lost)) from None
+        for fut in done:
             try:
                 result = fut.result()
             except Exception as exc:
                 if is_lost_cluster(exc):
                     raise PushRecoveryError(lost_scheduler(exc, lost)) from None
-                raise
+                raise  # the task's own error, as a local run raises it
             yield futs[fut], result
-    except (OSError, TimeoutError) as exc:
-        raise PushRecoveryError(lost_scheduler(exc, lost)) from None
     finally:
         with contextlib.suppress(Exception):
             client.cancel([f for f in futs if not f.done()])

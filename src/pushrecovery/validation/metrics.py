@@ -271,13 +271,15 @@ def plot_spm_t(ax, x, spm: dict, colours=None) -> None:
             color=(colours or {}).get(sign, "0.5"),
         )
     ax.axhline(0.0, color="0.6", lw=0.6)
-    if np.abs(t).max(initial=0.0) > 10.0 * zstar > 0.0:
+    finite = t[np.isfinite(t)]
+    top, bottom = float(finite.max(initial=0.0)), float(finite.min(initial=0.0))
+    if max(top, -bottom) > 10.0 * zstar > 0.0:
         # a t of hundreds where the curves have almost no spread would flatten the rest:
-        # linear within ±t*, logarithmic beyond
+        # linear within ±t*, logarithmic beyond; decade ticks only where the curve reaches
         ax.set_yscale("symlog", linthresh=zstar)
-        big = np.abs(t).max()
+        big = max(top, -bottom)
         decades = [10.0**k for k in range(1, int(np.log10(big)) + 1) if 10.0**k > 2.0 * zstar]
-        ticks = sorted({0.0, zstar, -zstar, *decades, *(-d for d in decades if d <= -t.min())})
+        ticks = sorted({0.0, zstar, -zstar, *(d for d in decades if d <= top), *(-d for d in decades if d <= -bottom)})
         ax.set_yticks(ticks, [f"{v:.3g}" for v in ticks])
         ax.set_ylabel("SPM{t} (log beyond ±t*)")
     else:
