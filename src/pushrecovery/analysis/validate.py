@@ -257,7 +257,7 @@ def run_validation(
     from pushrecovery.sim.pool import completed
 
     jobs = [(tuple(trials[i] for i in idx), params, v) for idx, _r, v in tasks]
-    for k, results in completed(_simulate_job, jobs, workers, scheduler, lost="run the same command again"):
+    for k, results in completed(_simulate_job, jobs, workers, scheduler):
         idx, r, _v = tasks[k]
         for i, res in zip(idx, results, strict=True):
             runs[i, r] = res

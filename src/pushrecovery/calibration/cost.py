@@ -340,11 +340,7 @@ class DaskEvaluator:
     """
 
     def __init__(self, client) -> None:
-        from distributed import Client
-
-        if not isinstance(client, Client | str):
-            raise PushRecoveryError(f"DaskEvaluator needs a distributed.Client or a scheduler address, got {client!r}")
-        self.client, self._owned = dask_client(client)
+        self.client, self._owned = dask_client(client)  # refuses what is neither
 
     def map(self, fn: Callable, tasks: Sequence) -> list:
         """``[fn(t) for t in tasks]`` on the cluster, in task order."""

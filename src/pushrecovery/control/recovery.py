@@ -41,6 +41,7 @@ from pushrecovery.body import anthropometry as A
 from pushrecovery.body import names
 from pushrecovery.body.character import Character
 from pushrecovery.body.joints import DOFS, N_DOF
+from pushrecovery.body.names import SIDES
 from pushrecovery.body.sensors import SensorMap
 from pushrecovery.control.base import FALLEN, STANDING, Command, Controller
 from pushrecovery.control.gains import gain_scale, joint_kind
@@ -55,7 +56,6 @@ from pushrecovery.stepping.leg_choice import LATERAL_RATIO, RESTEP_LATERAL_RATIO
 from pushrecovery.stepping.state_machine import LocomotionStateMachine, Transition, other
 from pushrecovery.stepping.swing import SwingTrajectory, pass_point
 
-SIDES = ("r", "l")
 _LEG_DOF_NAMES = (
     "hip_{s}_flex",
     "hip_{s}_abd",

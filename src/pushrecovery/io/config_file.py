@@ -53,11 +53,11 @@ class OutputConfig:
         for name, size in zip(("width", "height"), OFFSCREEN_SIZE, strict=True):
             top = size - size % 16  # within the model's offscreen framebuffer
             v = getattr(self, name)
-            if not isinstance(v, numbers.Integral) or isinstance(v, bool | np.bool_):
+            if not isinstance(v, numbers.Integral) or isinstance(v, bool):  # numpy scalars: plain_scalars
                 raise PushRecoveryError(f"video {name} = {v!r}: must be a whole number of pixels (e.g. 640)")
             if v < 64 or v > top or v % 16:
                 raise PushRecoveryError(f"video {name} = {v!r} pixels: must be a multiple of 16 between 64 and {top}")
-            object.__setattr__(self, name, int(v))  # a numpy integer: the renderer takes an int
+            object.__setattr__(self, name, int(v))  # any other Integral: the renderer takes an int
 
 
 #: the keys of a scenario file's tables that hold file paths

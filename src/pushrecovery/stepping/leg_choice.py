@@ -18,10 +18,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from pushrecovery.body.names import SIDES
 from pushrecovery.stepping.foot_target import heading_frame
 from pushrecovery.stepping.state_machine import other
-
-SIDES = ("r", "l")
 
 #: a first step (before any step or relocated foot) is lateral when the CoM's sideways
 #: speed exceeds this fraction of its forward/backward speed. At 0.5 (until session 18)
