@@ -244,7 +244,7 @@ def test_the_readme_documents_the_pair():
     from pathlib import Path
 
     readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    assert 'scenario, output = pushrecovery.load_scenario("scenario.toml")' in readme
+    assert 'scenario, output = pushrecovery.load_scenario("examples/scenario.toml")' in readme
 
 
 def test_valid_scenarios_still_build():

@@ -308,3 +308,23 @@ def test_calibrate_cli_refuses_to_restart_over_an_old_pickle_checkpoint(tmp_path
     rc, _, err = run_cli(["calibrate", "--trials", DATA, "--names", "a_VEL", "--iters", "1", "--out", out])
     assert rc == 2 and "checkpoint_cma.pkl is a checkpoint (a pickle) of an older pushrecovery" in err, err
     assert err.count("\n") == 1 and sorted(p.name for p in out.iterdir()) == ["checkpoint_cma.pkl"]
+
+
+def test_the_weights_help_states_the_costs_own_defaults():
+    """calibrate --help names each weight's default as the cost's dataclasses have it."""
+    import argparse
+    import dataclasses
+    import re
+
+    from pushrecovery.calibration.cost import CostWeights, JointStageWeights
+    from pushrecovery.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    text = next(a.help for a in sub.choices["calibrate"]._actions if "--weights" in a.option_strings)
+    model = dataclasses.asdict(CostWeights())
+    assert all(v == (10.0 if k == "w_fall" else 1.0) for k, v in model.items())  # "w_fall 10 and the others 1"
+    assert "w_fall 10 and the others 1" in text
+    joint = re.search(r"joint stage (w_angle .*?), w_fall (\S+)\)", text)
+    stated = dict(pair.split() for pair in joint.group(1).split(", "))
+    stated["w_fall"] = joint.group(2)
+    assert {k: float(v) for k, v in stated.items()} == dataclasses.asdict(JointStageWeights())

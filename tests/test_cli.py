@@ -931,7 +931,7 @@ def _trial_table(tmp_path) -> Path:
 
 def test_simulate_a_trial_writes_validates_row_beside_the_run(tmp_path):
     """--trial runs the subject's body and the trial's push, and its summary holds the row
-    validate writes for that trial, to the last digit."""
+    validate writes for that trial, to the last digit, its empty cells as null."""
     from pushrecovery.analysis.validate import run_validation
     from pushrecovery.data import find_trial, load_trials
     from pushrecovery.params import default_params
@@ -948,7 +948,9 @@ def test_simulate_a_trial_writes_validates_row_beside_the_run(tmp_path):
     trial = find_trial(load_trials(table), "BBB02/0/PM135_1")
     row = run_validation([trial], default_params(), workers=1)[0]["row"]
     assert s["trial"]["id"] == "BBB02/0/PM135_1"
-    assert {k: s["trial"][k] for k in row} == json.loads(json.dumps(row))  # the same row
+    want = {k: (None if v == "" else v) for k, v in json.loads(json.dumps(row)).items()}
+    assert {k: s["trial"][k] for k in row} == want  # the same row
+    assert "" in row.values() and "" not in s["trial"].values()  # a trial without a series has empty cells
 
 
 @pytest.mark.parametrize(

@@ -170,12 +170,12 @@ def _add_body_args(p: argparse.ArgumentParser) -> None:
 def _add_push_args(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("push")
     x = g.add_mutually_exclusive_group()
-    x.add_argument("--force", type=_number, help="peak push force [N]")
+    x.add_argument("--force", type=_number, help="peak push force [N] (default: neither, no push: quiet standing)")
     x.add_argument("--impulse", type=_number, help="push impulse [N·s] (instead of --force)")
     g.add_argument(
         "--duration", type=_number, help="push duration [s] (default 0.4; with --profile file: the file's length)"
     )
-    g.add_argument("--angle", type=_number, help="push direction [deg]: 90 from behind, 0/180 lateral")
+    g.add_argument("--angle", type=_number, help="push direction [deg]: 90 from behind, 0/180 lateral (default 90)")
     g.add_argument("--start", type=_number, help="push onset [s] (default 1.0; at least the 0.5 s settle phase)")
     g.add_argument("--profile", help="rectangle, triangle (default), half-sine, power-sine or file")
     g.add_argument(
@@ -207,7 +207,10 @@ def _add_sim_args(p: argparse.ArgumentParser) -> None:
     )
 
 
-SCHEDULER_HELP = "dask.distributed scheduler address, e.g. tcp://HOST:8786: run on its workers (--workers unused)"
+SCHEDULER_HELP = (
+    "dask.distributed scheduler address, e.g. tcp://HOST:8786: run on its workers (--workers unused; "
+    "default: local processes)"
+)
 
 
 @contextlib.contextmanager
@@ -242,19 +245,19 @@ def _add_variability_args(p: argparse.ArgumentParser) -> None:
         "--velocity-noise",
         dest="velocity_noise",
         type=_number,
-        help="std of the perceived CoM velocity's error per axis [m/s], e.g. 0.01",
+        help="std of the perceived CoM velocity's error per axis [m/s], e.g. 0.01 (default 0)",
     )
     g.add_argument(
         "--position-noise",
         dest="position_noise",
         type=_number,
-        help="std of the perceived CoM position's error per axis [m]",
+        help="std of the perceived CoM position's error per axis [m] (default 0)",
     )
     g.add_argument(
         "--torque-noise",
         dest="torque_noise",
         type=_number,
-        help="signal-dependent motor noise: std as a fraction of each joint torque, e.g. 0.05",
+        help="signal-dependent motor noise: std as a fraction of each joint torque, e.g. 0.05 (default 0)",
     )
     g.add_argument(
         "--noise-time", dest="noise_time", type=_number, help="correlation time of the noise [s] (default 0.1)"
@@ -382,8 +385,10 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--params", type=_path, help=PARAMS_HELP)
     v.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="worker processes (default: all cores)")
     v.add_argument("--scheduler", help=SCHEDULER_HELP)
-    v.add_argument("--limit", type=int, help="simulate only the first N trials (a quick look)")
-    v.add_argument("--subjects", help="only these subjects (comma-separated ids), e.g. the held-out ones")
+    v.add_argument("--limit", type=int, help="simulate only the first N trials (a quick look; default: all)")
+    v.add_argument(
+        "--subjects", help="only these subjects (comma-separated ids), e.g. the held-out ones (default: all)"
+    )
     v.add_argument(
         "--out", required=True, type=_path, help="output folder (trials.csv, validation.json, report.md, figures)"
     )
@@ -398,7 +403,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--repeats",
         type=int,
         default=1,
-        help="runs per trial, seeds seed, seed+1, ... (needs noise): step probabilities and their Brier score",
+        help="runs per trial, seeds seed, seed+1, ... (needs noise): step probabilities and their Brier score (default 1)",
     )
     _add_variability_args(v)
     v.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -433,13 +438,15 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument(
         "--weights",
         help="cost weights, e.g. w_rest=0,w_step=2 (model stage: w_step, w_displacement, w_speed, w_peak_speed, "
-        "w_trajectory, w_onset, w_fall, w_rest; joint stage: w_angle, h_angle, w_effort, h_effort, w_fall)",
+        "w_trajectory, w_onset, w_fall, w_rest; joint stage: w_angle, h_angle, w_effort, h_effort, w_fall; "
+        "default: w_fall 10 and the others 1; joint stage w_angle 100, h_angle 0.05, w_effort 1, h_effort 0, w_fall 10)",
     )
     c.add_argument("--max-trials", type=int, default=10, help="trials drawn from the calibration subjects (default 10)")
     c.add_argument("--val-fraction", type=float, default=None, help="fraction of subjects held out (default 0.3)")
     c.add_argument(
         "--holdout",
-        help="subjects held out, comma-separated (instead of a seeded draw of --val-fraction of them)",
+        help="subjects held out, comma-separated (instead of a seeded draw of --val-fraction of them; "
+        "default: the seeded draw)",
     )
     c.add_argument(
         "--seed", type=_seed, default=0, help="seeds the split, the trial draw and the optimizer (default 0)"
@@ -527,7 +534,10 @@ def _cmd_simulate(args) -> int:
         from pushrecovery.analysis.validate import trial_comparison
         from pushrecovery.data.trials import trial_id
 
-        result.summary["trial"] = {"id": trial_id(trial), **trial_comparison(trial, result)}
+        # the trials.csv row, with its empty cells (no value) as JSON's null, as elsewhere
+        # in summary.json
+        row = {k: (None if v == "" else v) for k, v in trial_comparison(trial, result).items()}
+        result.summary["trial"] = {"id": trial_id(trial), **row}
     result.save(out, output, progress=not args.quiet and sys.stderr.isatty())
     if not args.quiet:
         s = {k: v for k, v in result.summary.items() if k not in ("inputs", "steps")}
