@@ -86,6 +86,25 @@ def test_measures_zero_velocity():
     np.testing.assert_allclose(bm.xcom, [0.5, 0.3])
 
 
+def test_measures_zero_velocity_outside():
+    """A CoM at rest outside the support: no time left (-inf), the distance negative."""
+    bm = balance_measures(SQUARE, np.array([1.2, 0.5]), np.zeros(3), omega0=3.0)
+    assert not bm.inside
+    assert bm.ttbos == -math.inf
+    assert bm.dtb == pytest.approx(-0.2) and bm.mos == pytest.approx(-0.2)
+
+
+def test_a_ray_from_the_boundary_heading_inward_crosses_the_support():
+    """From a point on an edge, heading inward, the exit is the opposite edge (the farthest
+    crossing, not the start point); heading outward it is 0."""
+    from pushrecovery.balance.support import ray_exit
+
+    assert ray_exit(SQUARE, np.array([0.0, 0.5]), np.array([1.0, 0.0])) == pytest.approx(1.0)
+    assert ray_exit(SQUARE, np.array([0.0, 0.5]), np.array([-1.0, 0.0])) == pytest.approx(0.0)
+    d = np.array([1.0, 1.0]) / math.sqrt(2.0)
+    assert ray_exit(SQUARE, np.array([0.0, 0.0]), d) == pytest.approx(math.sqrt(2.0))  # corner to corner
+
+
 def test_measures_without_support():
     bm = balance_measures(np.zeros((0, 2)), np.array([0.5, 0.5]), np.array([0.1, 0.0]), omega0=3.0)
     assert bm.ttbos == -math.inf and not bm.inside

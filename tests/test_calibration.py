@@ -12,6 +12,7 @@ import hashlib
 import json
 import math
 import pickle
+import shutil
 
 import numpy as np
 import pytest
@@ -197,6 +198,22 @@ def test_checkpoint_resume_is_exact(runs, trials):
         calibrate(trials, NAMES, BASE, iters=ITERS, checkpoint=folder / "old.json", **{**kw, "seed": 3})
     msg = f"has already run {ITERS} iterations, more than iters = 1: give --iters {ITERS} or more to continue it"
     with pytest.raises(PushRecoveryError, match=msg + r" \(iters in Python\), or --no-resume to start over"):
+        calibrate(trials, NAMES, BASE, iters=1, checkpoint=ckpt, **kw)
+
+
+def test_without_resume_a_checkpoint_is_started_over(runs, trials):
+    """resume=False (--no-resume) ignores a checkpoint, even another calibration's, runs
+    afresh and leaves its own checkpoint in the file."""
+    folder, kw = runs["folder"], runs["kw"]
+    ckpt = folder / "restart.json"
+    shutil.copy(folder / "full.json", ckpt)  # a finished run of seed SEED
+    other = {**kw, "seed": SEED + 1}
+    fresh = calibrate(trials, NAMES, BASE, iters=1, checkpoint=ckpt, resume=False, **other)
+    assert len(fresh.history) == 1
+    assert json.loads(ckpt.read_text())["iteration"] == 1
+    # the file is now that run's: it resumes with its seed and is refused with the old one
+    assert calibrate(trials, NAMES, BASE, iters=1, checkpoint=ckpt, **other) == fresh
+    with pytest.raises(PushRecoveryError, match="belongs to another calibration"):
         calibrate(trials, NAMES, BASE, iters=1, checkpoint=ckpt, **kw)
 
 

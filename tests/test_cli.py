@@ -302,11 +302,11 @@ def test_output_deep_under_a_regular_file(tmp_path):
 # --------------------------------------------------------------------------- model subcommand
 
 
-@pytest.mark.parametrize("height", ["1.2", "2.5", "nan"])
-def test_model_bad_height(tmp_path, height):
+@pytest.mark.parametrize("height,allowed", [("1.2", ["1.4", "2.1"]), ("2.5", ["1.4", "2.1"]), ("nan", ["finite"])])
+def test_model_bad_height(tmp_path, height, allowed):
     dest = tmp_path / "model.xml"
     line = assert_user_error(tmp_path, ["model", "--height", height, "--out", dest], "height", height)
-    assert ("1.4" in line and "2.1" in line) or "finite" in line
+    assert all(a in line for a in allowed), line
 
 
 def test_model_bad_mass(tmp_path):
@@ -543,8 +543,8 @@ def test_summary_json(full_run):
     assert s["outcome"] == "stood"  # 40 N for 0.3 s is a small push
     assert isinstance(s["n_steps"], int)
     assert math.isfinite(s["peak_com_speed_m_s"]) and s["peak_com_speed_m_s"] > 0
-    assert math.isfinite(s["final_com_displacement_m"]) and s["final_com_displacement_m"] >= 0
-    assert s["time_to_rest_s"] is None or s["time_to_rest_s"] >= 0
+    assert 0.0 < s["final_com_displacement_m"] < 0.05  # a sway, no step
+    assert 0.0 < s["time_to_rest_s"] < SIM_DURATION - 1.0  # a stood run comes to rest
     push = s["inputs"]["push"]
     assert (push["force"], push["duration"], push["start"]) == (40.0, 0.3, 1.0)
     assert s["inputs"]["sim"]["duration"] == SIM_DURATION

@@ -12,12 +12,15 @@ GEOM = LegGeometry(0.4165, 0.4182)
 
 
 def _rot(rng):
+    """A foot orientation turned about all three axes (R[2][0] not 0: a y component)."""
     a, b, c = rng.uniform(-0.3, 0.3, 3)
     cz, sz = np.cos(a), np.sin(a)
     cx, sx = np.cos(b), np.sin(b)
+    cy, sy = np.cos(c), np.sin(c)
     Rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
     Rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
-    return Rz @ Rx
+    Ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+    return Rz @ Rx @ Ry
 
 
 @pytest.mark.parametrize("side", ["r", "l"])
@@ -49,6 +52,24 @@ def test_unreachable_targets_clamped_not_nan(target):
     if np.linalg.norm(d) > GEOM.reach:
         assert np.linalg.norm(a) == pytest.approx(GEOM.reach, rel=1e-6)
         assert a @ d / np.linalg.norm(d) == pytest.approx(np.linalg.norm(a), rel=1e-6)
+    else:  # too near the hip: as near as the knee allows, |L1 - L2| + 5 % of the reach
+        near = abs(GEOM.thigh - GEOM.shank) + 0.05 * GEOM.reach
+        assert np.linalg.norm(a) == pytest.approx(near, rel=1e-6)
+        if np.linalg.norm(d) > 0:
+            assert a @ d / np.linalg.norm(d) == pytest.approx(np.linalg.norm(a), rel=1e-6)
+        else:
+            np.testing.assert_allclose(a / np.linalg.norm(a), [0.0, 0.0, -1.0], atol=1e-9)  # straight down
+
+
+def test_the_knee_is_kept_off_its_stop():
+    """min_knee: a straight-leg target bends the knee to min_knee, not less; a target that
+    bends it more is reached as asked."""
+    straight = leg_ik(GEOM, np.array([0.0, 0.0, -0.999 * GEOM.reach]), None, "r", min_knee=0.2)
+    assert straight.as_array()[3] == pytest.approx(0.2)
+    bent_target = np.array([0.0, 0.1, -0.7])
+    bent = leg_ik(GEOM, bent_target, None, "r", min_knee=0.2)
+    assert bent.as_array()[3] > 0.2
+    np.testing.assert_allclose(leg_fk(GEOM, bent.as_array(), "r")[0], bent_target, atol=1e-9)
 
 
 @pytest.mark.parametrize("side", ["r", "l"])

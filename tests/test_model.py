@@ -84,12 +84,31 @@ def test_standing_com_height_fraction(height, mass):
     assert 0.55 <= d.subtree_com[0][2] / height <= 0.57
 
 
+#: Winter's Table 4.1 mass fractions of the 14 bodies (forearm and hand together: 0.016 +
+#: 0.006), written out here rather than read from the module they check
+WINTER_MASS = {
+    "pelvis": 0.142,
+    "abdomen": 0.139,
+    "thorax": 0.216,
+    "head": 0.081,
+    "upper_arm": 0.028,
+    "forearm": 0.022,
+    "thigh": 0.100,
+    "shank": 0.0465,
+    "foot": 0.0145,
+}
+
+
 def test_segment_masses_follow_winter(character):
     m = character.model
     M = character.mass
+    assert sum(f * (1 if k in ("pelvis", "abdomen", "thorax", "head") else 2) for k, f in WINTER_MASS.items()) == (
+        pytest.approx(1.0)
+    )
     for seg in A.SEGMENTS:
         for name in [f"{seg.name}_{s}" for s in names.SIDES] if seg.paired else [seg.name]:
-            assert m.body(name).mass[0] == pytest.approx(seg.mass * M, rel=1e-12)
+            assert m.body(name).mass[0] == pytest.approx(WINTER_MASS[seg.name] * M, rel=1e-12)
+    assert m.body_mass.sum() == pytest.approx(M, rel=1e-12)
 
 
 def test_left_and_right_are_mirror_images(character):

@@ -393,7 +393,23 @@ def test_direction_words_name_where_the_push_comes_from(angle, words):
 
     assert direction_words(angle) == words
     d = direction_vector(angle)
-    if words == "from the right":
-        assert d[0] < -0.99  # pushed toward -x: the pusher stands at +x
-    if words == "from behind":
-        assert d[1] > 0.99
+    a = np.radians(angle)
+    np.testing.assert_allclose(d[:2], [-np.cos(a), np.sin(a)], atol=1e-12)  # from the right: toward -x
+    assert abs(float(np.linalg.norm(d)) - 1.0) < 1e-12
+
+
+@pytest.mark.parametrize("duration", [None, 0.5, 1.2])
+def test_a_force_file_given_by_impulse_delivers_it_over_any_duration(tmp_path, character, duration):
+    """A file profile scaled to an impulse delivers that impulse whether it keeps the
+    file's own length or is stretched to another duration; the peak follows from the
+    stretched length, the shape's area staying the file's."""
+    f = tmp_path / "f.csv"
+    f.write_text("\n".join(f"{v:g}" for v in [0, 20, 60, 100, 70, 30, 10, 0]))  # 8 samples at 20 Hz: 0.35 s
+    series = read_force_series(f, 20.0)
+    assert series.duration == pytest.approx(0.35)
+    push = resolve_push(
+        PushConfig(impulse=12.0, duration=duration, profile="file", file=str(f), sample_rate=20.0), character
+    )
+    assert push.duration == pytest.approx(duration if duration is not None else 0.35)
+    assert push.impulse == pytest.approx(12.0, rel=1e-12)
+    assert push.peak == pytest.approx(12.0 / (push.duration * series.profile().area), rel=1e-12)

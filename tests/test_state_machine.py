@@ -8,7 +8,7 @@ from pushrecovery.stepping.state_machine import LocomotionStateMachine
 
 def test_stays_standing_while_balanced():
     sm = LocomotionStateMachine(0.5)
-    for ttb in (3.0, 1.2, 0.51, float("inf")):
+    for ttb in (3.0, 1.2, 0.51, 0.5, float("inf")):  # at T exactly: not below it
         tr = sm.update(ttb, step_done=False, fallen=False, preferred_side="r")
         assert not tr.start and sm.state == STANDING
 
@@ -39,6 +39,13 @@ def test_fall_is_absorbing():
     sm.update(0.2, False, False, "r")
     assert sm.update(0.2, False, True, "r").stop and sm.state == FALLEN
     assert not sm.update(5.0, True, False, "r").start and sm.state == FALLEN
+
+
+def test_a_fall_while_standing_is_absorbing_too():
+    sm = LocomotionStateMachine(0.5)
+    tr = sm.update(2.0, False, True, "r")
+    assert tr.stop and not tr.start and sm.state == FALLEN and sm.swing is None
+    assert not sm.update(0.1, False, False, "r").start and sm.state == FALLEN  # no step after it
 
 
 def test_cancelled_micro_step_goes_back_to_standing():

@@ -400,7 +400,8 @@ def test_a_sweep_spec_takes_any_sequence_and_run_sweep_a_str_folder(tmp_path):
     import numpy as np
 
     spec = SweepSpec(np.array([20.0]), [0.2], settle_after=0.5)
-    assert spec.forces == (20.0,) and spec.durations == (0.2,) and hash(spec) is not None
+    assert spec.forces == (20.0,) and spec.durations == (0.2,)
+    assert hash(spec) == hash(SweepSpec([20.0], (0.2,), settle_after=0.5))  # hashable, by value
     for workers in ("1", 1.5, 0, True):
         with pytest.raises(PushRecoveryError, match="workers = .*: must be an integer >= 1"):
             run_sweep(spec, str(tmp_path / "s"), workers=workers, progress=False)

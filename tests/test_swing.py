@@ -91,8 +91,15 @@ def test_plan_step_eq6_eq7_and_limits():
     p = _plan_step("l", [0.0, 0.5])
     np.testing.assert_allclose(p.target, [-0.09, 0.06 + 0.5], atol=1e-12)  # foot + a1 H v
     assert p.duration == pytest.approx(step_time(0.1845, 0.2722, 0.5))
+    assert p.duration == pytest.approx(0.1845 + 0.2722 * 0.5)  # eq. 7, by hand
     far = _plan_step("l", [0.0, 5.0])
     assert far.target[1] - 0.06 == pytest.approx(0.6 * 1.75)  # clipped at 0.6 H forward
+    back = _plan_step("l", [0.0, -5.0])
+    assert back.target[1] - 0.06 == pytest.approx(-0.45 * 1.75)  # 0.45 H backward
+    wide = _plan_step("l", [-5.0, 0.0])
+    assert wide.target[0] - 0.09 == pytest.approx(-0.4 * 1.75)  # 0.4 H sideways of the stance foot
+    narrow = _plan_step("l", [2.0, 0.0])  # toward the stance side: kept a hip width out
+    assert narrow.target[0] - 0.09 == pytest.approx(-0.18)
     cross = _plan_step("r", [-0.4, 0.0], crossover=True)
     assert cross.target[0] < -0.09  # lands past the stance foot
     assert cross.target[1] >= 0.06 + CROSSOVER_AHEAD * 0.27 - 1e-9  # CROSSOVER_AHEAD foot lengths ahead

@@ -269,6 +269,25 @@ def test_check_recording():
     assert rows[("knee_l_flex", "knee_flexion")].fraction_within == 1.0
 
 
+def test_no_torque_is_within_a_limit_of_zero():
+    """A joint that exerts nothing is within its limit even where the limit itself is 0
+    (moving faster than the muscles' maximum concentric speed)."""
+    from pushrecovery.validation.torque_limits import anderson_limit
+
+    t = np.array([0.0, 0.01])
+    angle = np.zeros((2, len(DOF_NAMES)))
+    torque = np.zeros((2, len(DOF_NAMES)))
+    vel = np.zeros((2, len(DOF_NAMES)))
+    k = DOF_NAMES.index("ankle_r_flex")
+    vel[:, k] = [20.0, 0.0]  # past the maximum concentric speed (limit 0), and still
+    theta, omega = anderson_coordinates("ankle_dorsiflexion", angle[:, k], vel[:, k])
+    limits = anderson_limit("ankle_dorsiflexion", theta, omega, M, H)
+    assert min(limits) == 0.0 < max(limits)
+    rows = {(c.dof, c.torque): c for c in check_recording(t, angle, torque, M, H, DOF_NAMES, velocity=vel)}
+    df = rows[("ankle_r_flex", "ankle_dorsiflexion")]  # a torque of 0 counts as the positive exertion
+    assert df.n == 2 and df.fraction_within == 1.0 and df.worst_ratio == 0.0
+
+
 def test_plot_torque_surface(tmp_path):
     rng = np.random.default_rng(1)
     q = rng.uniform(0.0, 1.2, 200)

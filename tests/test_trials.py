@@ -152,6 +152,7 @@ def test_wrong_delimiter(tmp_path):
             ["row 1", "columns 'mass', 'height'", "body-mass index", "between 10 and 60 kg/m^2"],
         ),
         (1, {"Impulse": "40"}, ["row 1", "column 'Impulse'", "1.333 x MaxForce x PerturbationDuration"]),
+        (1, {"Impulse": "3"}, ["row 1", "column 'Impulse'", "0.100 x MaxForce", "0.15-0.95", "push-shape family"]),
         (2, {"CrossoverIndex": "0"}, ["row 2", "column 'CrossoverIndex'", "contradicts StepIndex 2"]),
         (3, {"PushName": "PX135_1"}, ["row 3", "column 'PushName'", "'PX135_1'"]),
         (3, {"PushName": "PM45_1"}, ["row 3", "column 'PushName'", "names angle 45"]),

@@ -58,7 +58,11 @@ def test_rows_and_summary(results, tmp_path):
     assert (fd["both_stepped"]["n"], fd["missed_steps"]["n"]) == (1, 0)  # the one stepper was stepped
     assert fd["both_stepped"]["share_m"] + fd["missed_steps"]["share_m"] == pytest.approx(fd["mae_m"])
     assert set(s["by_angle"]) == {"90"}
-    assert all(0.0 <= v <= 1.0 for v in s["torque_within_limits"].values())
+    tw = s["torque_within_limits"]
+    assert set(tw) == {
+        f"{j}_{e}" for j, e in (("hip", "extension"), ("hip", "flexion"), ("knee", "extension"), ("knee", "flexion"))
+    } | {"ankle_plantarflexion", "ankle_dorsiflexion"}
+    assert all(0.85 <= v <= 1.0 for v in tw.values())  # measured 0.895 (dorsiflexion) to 0.995
     assert s["a_push"] == default_params().a_PUSH
     write_validation(tmp_path, results, s, [(7, "example rejected row")])
     for f in (
