@@ -91,7 +91,7 @@ def test_too_few_runs_get_no_spm_test():
     assert spm is None and info["spm"] is None and info["spm_min_runs"] == SPM_MIN_RUNS
 
 
-def test_fallen_runs_are_drawn_apart_from_the_band(tmp_path):
+def test_fallen_runs_are_drawn_apart_from_the_band(tmp_path, monkeypatch):
     """A run that fell is a dashed line of its own, not part of the mean ± s.d.; the SPM
     clusters are labelled by their sign."""
     time = np.linspace(0.0, 1.0, 201)
@@ -106,6 +106,26 @@ def test_fallen_runs_are_drawn_apart_from_the_band(tmp_path):
         time, curves, 0.25 * time, tmp_path / "f.png", spm, title="t", fell=[False, False, False, True]
     )
     assert png.stat().st_size > 10_000
+    from pushrecovery.validation import trajectories as tr
+
+    figs = []
+    monkeypatch.setattr(tr, "save_figure", lambda fig, path, **kw: figs.append(fig))
+    plot_trajectories(time, curves, 0.25 * time, tmp_path / "g.png", spm, title="t", fell=[False, False, False, True])
+    ax = figs[0].axes[0]
+    lines = {ln.get_label(): ln for ln in ax.get_lines()}
+    # the band's mean is of the three runs that stood; the one that fell is its own dashed line
+    np.testing.assert_allclose(lines["simulated mean ± s.d. (n = 3 that did not fall)"].get_ydata(), 0.31 * time)
+    fell = lines["fell (1)"]
+    assert fell.get_linestyle() == "--"
+    np.testing.assert_allclose(fell.get_ydata(), -0.9 * time)
+    np.testing.assert_allclose(lines["measured"].get_ydata(), 0.25 * time)
+    # the clusters are shaded by sign, each over its span of samples (dt = 5 ms)
+    spans = {p.get_label(): p for p in ax.patches if not p.get_label().startswith("_")}
+    assert set(spans) == {"SPM cluster: simulated above measured", "SPM cluster: simulated below measured"}
+    above = spans["SPM cluster: simulated above measured"]  # a Rectangle since matplotlib 3.9, a Polygon before
+    xs = (above.get_patch_transform().transform(above.get_path().vertices))[:, 0]
+    assert (xs.min(), xs.max()) == pytest.approx((0.05, 0.2))
+    assert "H0 rejected" in ax.get_title()
 
 
 def test_validate_cli_writes_the_trajectory_section(tmp_path):
