@@ -97,8 +97,6 @@ def test_measures_zero_velocity_outside():
 def test_a_ray_from_the_boundary_heading_inward_crosses_the_support():
     """From a point on an edge, heading inward, the exit is the opposite edge (the farthest
     crossing, not the start point); heading outward it is 0."""
-    from pushrecovery.balance.support import ray_exit
-
     assert ray_exit(SQUARE, np.array([0.0, 0.5]), np.array([1.0, 0.0])) == pytest.approx(1.0)
     assert ray_exit(SQUARE, np.array([0.0, 0.5]), np.array([-1.0, 0.0])) == pytest.approx(0.0)
     d = np.array([1.0, 1.0]) / math.sqrt(2.0)

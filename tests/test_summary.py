@@ -19,13 +19,6 @@ def side_push(character):
     )
 
 
-@pytest.fixture(scope="module")
-def character():
-    from pushrecovery.body.character import make_character
-
-    return make_character()
-
-
 def test_the_displacement_and_its_components_are_the_coms_travel_since_the_push(side_push):
     r = side_push
     s, rec = r.summary, r.recording

@@ -272,8 +272,6 @@ def test_check_recording():
 def test_no_torque_is_within_a_limit_of_zero():
     """A joint that exerts nothing is within its limit even where the limit itself is 0
     (moving faster than the muscles' maximum concentric speed)."""
-    from pushrecovery.validation.torque_limits import anderson_limit
-
     t = np.array([0.0, 0.01])
     angle = np.zeros((2, len(DOF_NAMES)))
     torque = np.zeros((2, len(DOF_NAMES)))
