@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 import re
@@ -244,6 +245,20 @@ def test_rows_of_a_diverged_run_are_left_out_and_bad_shapes_refused(character):
         mot_text(m, [0.0, 0.005], q)
     with pytest.raises(PushRecoveryError, match="increase strictly"):
         bvh_text(m, [0.0, 0.0, 0.01], q)
+
+
+def test_a_hinge_off_its_body_origin_refuses_the_bvh_but_not_the_mot(character):
+    """A BVH's OFFSETs are fixed joint centres, so a hinge anchored away from its body's
+    origin cannot be written as one; the MOT holds joint angles only and is written."""
+    m = copy.copy(character.model)
+    knee = m.joint("knee_l_flex").id
+    m.jnt_pos[knee] = [0.0, 0.0, 0.01]
+    q = np.stack([character.qpos_stand] * 2)
+    q[1, m.jnt_qposadr[knee]] = math.radians(20)
+    _, names, table = parse_mot(mot_text(m, [0.0, 0.005], q))
+    assert dict(zip(names, table[1], strict=True))["knee_l_flex"] == pytest.approx(20.0, abs=1e-9)
+    with pytest.raises(PushRecoveryError, match=r"BVH export needs every hinge at its body's origin"):
+        bvh_text(m, [0.0, 0.005], q)
 
 
 def _simulate_cli(out):

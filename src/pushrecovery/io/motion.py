@@ -164,15 +164,21 @@ def _end_site(model: mujoco.MjModel, body: int) -> np.ndarray:
     return best
 
 
-def _check_joint_centres(model: mujoco.MjModel) -> None:
-    # a hinge whose anchor is not the body origin moves the origin itself: the BVH's fixed
-    # OFFSETs (joint centres) would then not hold
-    hinge = model.jnt_type == mujoco.mjtJoint.mjJNT_HINGE
-    if np.abs(model.jnt_pos[hinge]).max(initial=0.0) > 0:
-        raise PushRecoveryError("motion export needs every hinge at its body's origin (jnt_pos = 0)")
+def _check_joint_types(model: mujoco.MjModel) -> None:
     other = set(model.jnt_type.tolist()) - {int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_FREE)}
     if other:
         raise PushRecoveryError("motion export handles a free root joint and hinges only, not slide or ball joints")
+
+
+def _check_joint_centres(model: mujoco.MjModel) -> None:
+    # a hinge whose anchor is not the body origin moves the origin itself: the BVH's fixed
+    # OFFSETs (joint centres) would then not hold (the MOT's joint angles do not care)
+    _check_joint_types(model)
+    hinge = model.jnt_type == mujoco.mjtJoint.mjJNT_HINGE
+    if np.abs(model.jnt_pos[hinge]).max(initial=0.0) > 0:
+        raise PushRecoveryError(
+            "BVH export needs every hinge at its body's origin (jnt_pos = 0); the MOT export does not"
+        )
 
 
 def _fmt(values) -> str:
@@ -235,7 +241,7 @@ def mot_columns(model: mujoco.MjModel, times, qpos) -> dict[str, np.ndarray]:
     OpenSim's ground axes; [deg]) and each hinge [deg] by its joint name, in model order
     (see the module's docstring)."""
     t, q = _check_motion(model, times, qpos)
-    _check_joint_centres(model)
+    _check_joint_types(model)
     root = _root_body(model, _children(model))
     a = model.jnt_qposadr[model.body_jntadr[root]]  # the root's free joint (_root_body)
     name = model.body(root).name
