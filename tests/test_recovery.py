@@ -14,7 +14,9 @@ from pushrecovery.api import make_controller
 from pushrecovery.body.character import make_character
 from pushrecovery.body.model import SOLE_TORSION_ARM
 from pushrecovery.body.names import leg_bodies
+from pushrecovery.control import recovery
 from pushrecovery.control.base import STANDING, STEP_LEFT, STEP_RIGHT
+from pushrecovery.control.recovery import RecoveryController
 from pushrecovery.data.scenario import trial_sim_config
 from pushrecovery.params import default_params
 from pushrecovery.push.push import resolve_push
@@ -280,29 +282,40 @@ def test_high_pushes_from_behind_are_recovered(character, force):
     assert r.summary["time_to_rest_s"] is not None
 
 
-_SHORT_OF_PEOPLE = pytest.mark.xfail(
-    strict=True,
-    reason="measured short of the human range: the defaults end 0.25 m from where they stood after "
-    "90 N, one 0.34 m step (people who stepped: 0.31-1.17 m); see the issue notes",
-)
-_SHORT_OF_PEOPLE_100 = pytest.mark.xfail(
-    strict=True,
-    reason="measured short of the human range: the defaults end 0.255 m from where they stood after "
-    "100 N, one step (people who stepped: 0.31-1.17 m). A second step decides it: under a 1 mm/s "
-    "velocity dither 1 of 7 runs ends at 0.50 m, and before the soles' torsional friction (session "
-    "29) 3 of 7 did, the deterministic run among them; BENCHMARKS.md, session 29",
-)
-
-
-@pytest.mark.parametrize(
-    "force", [pytest.param(90.0, marks=_SHORT_OF_PEOPLE), pytest.param(100.0, marks=_SHORT_OF_PEOPLE_100), 120.0]
-)
+@pytest.mark.parametrize("force", [90.0, 100.0, 120.0])
 def test_high_pushes_from_behind_end_as_far_as_people_do(character, force):
     """After a high-intensity push from behind the character ends as far from where it
-    stood as the people who stepped did (5th-95th percentile)."""
+    stood as the people who stepped did (5th-95th percentile). Until session 30 the body
+    stopped behind its lead foot after one step at 90 and 100 N (0.233 and 0.255 m; strict
+    xfails): the trailing leg now walks on (walk_on_gap), as people's did."""
     r = _run(90.0, dict(force=force, duration=0.75), character)
     lo, hi = HUMAN_PH90_DISPLACEMENT
     assert lo <= r.summary["final_com_displacement_m"] <= hi
+
+
+def test_the_trailing_leg_walks_on_over_the_lead_foot(character):
+    """After the median high push from behind the first step lands with the CoM still
+    heading for the lead foot and its XCoM reaching the lead sole: the trailing leg steps
+    on at once (``walk_on_gap``, session 30), a walking step's width (WALK_ON_WIDTH hip
+    widths) beside the lead foot and ahead of it, and the body ends farther from where it
+    stood, at rest, without a fall. With ``walk_on_gap`` 1 (the paper's stepping) the body
+    stops behind its lead foot after the one step (0.255 m; people who stepped: 0.31-1.17 m)."""
+    walk = _run(90.0, HIGH, character)
+    stop = _run(90.0, HIGH, character, params=dataclasses.replace(default_params(), walk_on_gap=1.0))
+    assert stop.summary["n_steps"] == 1 and stop.summary["time_to_rest_s"] is not None
+    assert walk.summary["outcome"] == "stepped" and walk.summary["time_to_rest_s"] is not None
+    first, second = walk.summary["steps"][:2]
+    assert first == stop.summary["steps"][0]  # the same first step
+    assert second["foot"] != first["foot"] and second["liftoff_s"] - first["touchdown_s"] < 0.05
+    rec = walk.recording
+    k = int(np.searchsorted(rec.time, second["touchdown_s"]))
+    walked, lead = (0, 1) if second["foot"] == "right" else (1, 0)  # foot_pos: right, left
+    fwd = rec.foot_pos[k, walked, 1] - rec.foot_pos[k, lead, 1]  # the body faces +y
+    side = abs(rec.foot_pos[k, walked, 0] - rec.foot_pos[k, lead, 0])
+    hip_width = RecoveryController(character, default_params(), 1.0, 0.005).hip_width
+    assert fwd > 0.1
+    assert side == pytest.approx(recovery.WALK_ON_WIDTH * hip_width, abs=0.015)
+    assert walk.summary["final_com_displacement_m"] > stop.summary["final_com_displacement_m"] + 0.1
 
 
 #: 5th-95th percentile of the final CoM displacement of the people who stepped after a
@@ -469,7 +482,9 @@ def test_closing_step_brings_the_feet_back_under_the_body(character, angle, forc
     Until session 23 the test took the median high push from behind and a_hold = 0; with
     the shipped set of session 23 that push ends in three steps with the feet 0.2 m apart,
     which needs no closing step.)"""
-    params = dataclasses.replace(default_params(), closing_distance=0.15)
+    # without walking on (walk_on_gap 1): after 90 N the trailing leg would walk on
+    # instead, and the closing step would follow a late side step (session 30)
+    params = dataclasses.replace(default_params(), closing_distance=0.15, walk_on_gap=1.0)
     # 8 s: the closing step follows the rest after the recovery steps
     push = PushConfig(angle=angle, force=force, duration=HIGH["duration"])
     r = simulate(Scenario(push=push, sim=SimConfig(duration=8.0), params=params), character=character)
@@ -530,7 +545,10 @@ def test_without_velocity_compensation_in_the_swing_the_body_steps_on_farther(ch
     keep 1.72-1.81x (one still moving)."""
     base = default_params()
     assert base.vel_comp_in_swing == 1.0
-    paper = dataclasses.replace(base, vel_comp_in_first_swing=1.0)
+    # the paper's stepping: no velocity-compensation change in the first swing, and no
+    # walking on (walk_on_gap 1, see test_the_trailing_leg_walks_on_over_the_lead_foot),
+    # which would take the second step in both runs
+    paper = dataclasses.replace(base, vel_comp_in_first_swing=1.0, walk_on_gap=1.0)
     ref = _run(90.0, HIGH_110, character, params=paper)
     free = _run(90.0, HIGH_110, character, params=dataclasses.replace(paper, vel_comp_in_swing=0.0))
     # the same decision: the swing's braking starts only once the first foot is up
@@ -550,8 +568,9 @@ def test_without_velocity_compensation_in_the_first_swing_only_the_body_steps_on
     as the paper's and ends 0.255 m away against 0.236 m (1.08x); 105-113 N give
     1.58-1.80x (at 106 and 109 N still moving at 5 s), and under a 1 mm/s velocity dither
     8 of 8 runs at 110 N keep 1.65-1.79x (one still moving)."""
-    base = default_params()
-    assert base.vel_comp_in_first_swing == 0.0
+    assert default_params().vel_comp_in_first_swing == 0.0
+    # without walking on (walk_on_gap 1), which would take the second step in both runs
+    base = dataclasses.replace(default_params(), walk_on_gap=1.0)
     ref = _run(90.0, HIGH_110, character, params=dataclasses.replace(base, vel_comp_in_first_swing=1.0))
     free = _run(90.0, HIGH_110, character, params=base)
     k = int(np.argmax(ref.recording.state != STANDING))  # the first tick of the first swing

@@ -66,6 +66,7 @@ class ModelParams:
     capture_margin: float = 0.05
     capture_margin_side: float = 0.2
     closing_distance: float = 0.6
+    walk_on_gap: float = 1.0
     ankle_damping_before_step: float = 1.0
     step_delay: float = 0.0
     vel_comp_before_step: float = 1.0
@@ -188,6 +189,13 @@ BOUNDS: dict[str, Bound] = {
         -0.2, 0.3, "m", "after the first step, another needs TtBoS < T and a margin of stability below this (ours)"
     ),
     "closing_distance": Bound(0.05, 1.0, "-", "feet farther apart than this fraction of H get a closing step"),
+    "walk_on_gap": Bound(
+        0.05,
+        1.0,
+        "-",
+        "after a step the trailing leg steps on while the XCoM is over the lead foot, the feet farther apart than "
+        "this fraction of H (ours; 1: never, the paper's)",
+    ),
     "ankle_damping_before_step": Bound(
         0.05, 2.0, "-", "stance ankle damping before the first step, a fraction of kd_ankle (ours; 1: the paper's)"
     ),

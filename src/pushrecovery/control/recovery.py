@@ -11,7 +11,8 @@ Each control tick (Fig. 2, right):
 3. **Foot trajectory** — target and StepTime from the CoM velocity at the trigger
    (eqs. 6-7, :mod:`pushrecovery.stepping.foot_target`) blended with the XCoM predicted
    at touch-down plus a margin (:mod:`pushrecovery.stepping.capture`), swing path and
-   height spline (Fig. 5, :mod:`pushrecovery.stepping.swing`), closing step.
+   height spline (Fig. 5, :mod:`pushrecovery.stepping.swing`), closing step; after a
+   step whose lead foot the body carries on over, the trailing leg walks on (ours).
 4. **Inverse kinematics** — the swing leg follows the trajectory; the stance leg is
    solved in reverse so the pelvis carries the CoM toward the midpoint of the final foot
    positions (Fig. 6). The angles become PD targets, with stance and swing gain sets.
@@ -28,7 +29,7 @@ contact model, set once per run.
 
 :meth:`RecoveryController.control` runs a tick as these steps, one method each:
 ``_assess`` (1), ``_decide`` (2, with ``_start_step``'s plan, 3), ``_closing_shift`` (the
-closing step), then by state ``_double_stance_control`` or ``_swing_control`` (3-5), and
+walk-on and closing steps), then by state ``_double_stance_control`` or ``_swing_control`` (3-5), and
 ``_send_gains``, ``_target_velocity`` and ``_record_extras``.
 """
 
@@ -83,6 +84,15 @@ def _rz(yaw: float) -> np.ndarray:
 CLOSING_INSIDE = 0.01
 #: longest weight shift before a closing step [s]; past it the feet stay where they are
 CLOSING_SHIFT_MAX = 1.5
+#: the trailing leg walks on only while the CoM moves toward the lead foot at least this
+#: fast [m/s] (the micro-step filter drops the steps of a body slower than about 0.3 m/s)
+WALK_ON_SPEED = 0.1
+#: ... and once its XCoM is this far inside the lead foot's sole [m]
+WALK_ON_INSIDE = 0.01
+#: a walk-on step lands this many hip widths beside the lead foot (sole centres): about a
+#: walking step's width, narrower than a step out to the side (plan_step: a hip width),
+#: so the lead foot's braking does not throw the body sideways (BENCHMARKS.md, "Session 30")
+WALK_ON_WIDTH = 0.6
 
 
 #: fore-aft clearance [foot lengths] between the sole centres where a swing path crosses
@@ -235,6 +245,8 @@ class RecoveryController(Controller):
         self.planted_yaw = {s: 0.0 for s in SIDES}
         self.planted_xy: dict[str, np.ndarray] = {}
         self.closed = False  # one closing step per recovery
+        self._walk_tried = False  # the walk-on test has decided since the last touch-down
+        self._walk_on_step = False  # the step under way is a walk-on
         self._shift: str | None = None  # trailing foot of a weight shift before a closing step
         self._shift_t0 = 0.0
         self._decided: float | None = None  # when a step from standing was decided (step_delay)
@@ -320,7 +332,7 @@ class RecoveryController(Controller):
         ratio = RESTEP_LATERAL_RATIO if self.sm.stepped else LATERAL_RATIO
         return choose_leg(vel, sole, com, fz, self.yaw, self.hip_width, ratio, self.p.crossover_speed)
 
-    def _start_step(self, side, crossover, t, d, com, vel, sole, closing=False, must_step=False):
+    def _start_step(self, side, crossover, t, d, com, vel, sole, closing=False, must_step=False, walk_on=False):
         stance = other(side)
         if closing:
             # Under the body: on one foot the CoM, behind the lead foot by x0, falls back
@@ -362,18 +374,22 @@ class RecoveryController(Controller):
                 # let the body pass over the stance foot before the next step could start.
                 # (BENCHMARKS.md, "Session 19": 2 runs of validate never came to rest)
                 plan = dataclasses.replace(plan, duration=step_time(self.p.a2, self.p.b2, 0.0))
+            if walk_on:
+                plan = dataclasses.replace(plan, target=self._walk_on_target(side, plan.target, sole[stance]))
             if plan.duration < self.p.T_f:
                 if not must_step:
                     return False  # micro-step filter
                 # the CoM is outside the support: a slow body must step too, taking T_f
                 plan = dataclasses.replace(plan, duration=self.p.T_f)
         self.plan = plan
+        self._walk_on_step = walk_on
         self._decided = None
         self._ds_pel = None
         self._hold = None
         self.last_swing = side
         if not closing:
             self.closed = False
+            self._walk_tried = False
         self.traj = SwingTrajectory(plan, t, self.H, self.p.H_s, self.yaw, around=self._around(plan, sole[stance]))
         self.com_start = com.copy()
         self.n_steps += 1
@@ -516,9 +532,10 @@ class RecoveryController(Controller):
             self.yaw = 0.5 * (self.planted_yaw["r"] + self.planted_yaw["l"])
 
     def _closing_shift(self, d, t: float, tick: _Tick) -> None:
-        """The closing step (step 3, ours): once the body has come to rest after its steps
-        with the feet far apart, a weight shift onto the lead foot, then the trailing foot's
-        step (see :meth:`_start_step`)."""
+        """The walk-on and closing steps (step 3, ours): after a step, while the body
+        carries on over its lead foot, the trailing leg's step on (:meth:`_walks_on`);
+        once the body has come to rest after its steps with the feet far apart, a weight
+        shift onto the lead foot, then the trailing foot's step (see :meth:`_start_step`)."""
         com, vel, grounded, sole = tick.com, tick.vel, tick.grounded, tick.sole
         if self.sm.state != STANDING:
             self._shift = None  # a new step interrupts a weight shift
@@ -531,6 +548,19 @@ class RecoveryController(Controller):
                 self._start_step(trail, False, t, d, com, vel, sole, closing=True)
             elif t - self._shift_t0 > CLOSING_SHIFT_MAX:
                 self._shift = None  # the weight never left the trailing foot: stay as we are
+        elif not self._walk_tried and self._walks_on(com, vel, grounded, sole):
+            # Walking on (going beyond the paper): people carried on over their lead
+            # foot after a step and brought the trailing leg through, ending farther than
+            # the body that stopped behind its lead foot (BENCHMARKS.md, "Session 30").
+            # The trailing leg's step is planned as any other (eqs. 6-7 with the capture
+            # target), and the micro-step filter still drops a slow one; tried once per
+            # touch-down.
+            self._walk_tried = True
+            trail = other(self.last_swing)
+            self.sm.begin(trail)
+            if not self._start_step(trail, False, t, d, com, vel, sole, walk_on=True):
+                self.sm.cancel()
+                self.traj = None
         elif self.sm.stepped and not self.closed and tick.bm.ttbos >= self.p.T and float(np.hypot(*vel[:2])) < 0.05:
             gap = float(np.linalg.norm(sole["r"][:2] - sole["l"][:2]))
             if gap > self.p.closing_distance * self.H and grounded["r"] and grounded["l"] and self.last_swing:
@@ -541,6 +571,30 @@ class RecoveryController(Controller):
                 # over toward it.
                 self.closed = True
                 self._shift, self._shift_t0 = other(self.last_swing), t
+
+    def _walk_on_target(self, side: str, target: np.ndarray, lead_sole: np.ndarray) -> np.ndarray:
+        """Where a walk-on step of ``side`` lands: as far along the heading from the lead
+        foot as ``target`` (eqs. 6-7 with the capture target), WALK_ON_WIDTH hip widths
+        beside it on the swing leg's own side."""
+        fwd, right = heading_frame(self.yaw)
+        sign = 1.0 if side == "r" else -1.0
+        f = float((target[:2] - lead_sole[:2]) @ fwd)
+        return lead_sole[:2] + f * fwd + sign * WALK_ON_WIDTH * self.hip_width * right
+
+    def _walks_on(self, com, vel, grounded, sole) -> bool:
+        """Whether the trailing leg steps on: after a step that was not a crossover, both
+        feet down and farther apart than walk_on_gap H, the CoM moving toward the lead foot at WALK_ON_SPEED or
+        more, and its XCoM over the lead sole (by WALK_ON_INSIDE)."""
+        if not (self.sm.stepped and self.last_swing and grounded["r"] and grounded["l"]):
+            return False
+        if self.step_kinds[-1] == "crossover":
+            return False  # the legs are crossed: the re-step uncrosses them
+        lead = sole[self.last_swing][:2]
+        gap = lead - sole[other(self.last_swing)][:2]
+        L = float(np.hypot(*gap))
+        if L < self.p.walk_on_gap * self.H or float(vel[:2] @ gap) < WALK_ON_SPEED * L:
+            return False
+        return xcom_over_sole(com, vel, lead, self.yaw, self.foot_half, self.omega0, WALK_ON_INSIDE)
 
     def _double_stance_control(self, d, target, tau, tick: _Tick) -> None:
         """Both feet down (steps 4-5): the legs' targets for the hold point, and velocity
@@ -604,7 +658,7 @@ class RecoveryController(Controller):
                 self.plan.crossover,
                 capture=self._capture(com, v_body, sole[st], self.plan.duration * (1.0 - self.traj.phase(t))),
             )
-            self.traj.retarget(new.target)
+            self.traj.retarget(self._walk_on_target(sw, new.target, sole[st]) if self._walk_on_step else new.target)
             self.plan = self.traj.plan
         x_sole = self.traj.position(t)
         yaw_f = self.yaw
