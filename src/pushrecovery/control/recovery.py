@@ -93,6 +93,10 @@ WALK_ON_INSIDE = 0.01
 #: walking step's width, narrower than a step out to the side (plan_step: a hip width),
 #: so the lead foot's braking does not throw the body sideways (BENCHMARKS.md, "Session 30")
 WALK_ON_WIDTH = 0.6
+#: ... and only along a forward or backward progression: the feet at least this many times
+#: farther apart along the heading than across it (after a side step, or the uncrossing
+#: step after a crossover, the trailing leg steps in as the re-step decides)
+WALK_ON_FORE_AFT = 1.0
 
 
 #: fore-aft clearance [foot lengths] between the sole centres where a swing path crosses
@@ -583,8 +587,9 @@ class RecoveryController(Controller):
 
     def _walks_on(self, com, vel, grounded, sole) -> bool:
         """Whether the trailing leg steps on: after a step that was not a crossover, both
-        feet down and farther apart than walk_on_gap H, the CoM moving toward the lead foot at WALK_ON_SPEED or
-        more, and its XCoM over the lead sole (by WALK_ON_INSIDE)."""
+        feet down and farther apart than walk_on_gap H (more along the heading than across
+        it, WALK_ON_FORE_AFT), the CoM moving toward the lead foot at WALK_ON_SPEED or more,
+        and its XCoM over the lead sole (by WALK_ON_INSIDE)."""
         if not (self.sm.stepped and self.last_swing and grounded["r"] and grounded["l"]):
             return False
         if self.step_kinds[-1] == "crossover":
@@ -593,6 +598,9 @@ class RecoveryController(Controller):
         gap = lead - sole[other(self.last_swing)][:2]
         L = float(np.hypot(*gap))
         if L < self.p.walk_on_gap * self.H or float(vel[:2] @ gap) < WALK_ON_SPEED * L:
+            return False
+        fwd, right = heading_frame(self.yaw)
+        if abs(float(gap @ fwd)) < WALK_ON_FORE_AFT * abs(float(gap @ right)):
             return False
         return xcom_over_sole(com, vel, lead, self.yaw, self.foot_half, self.omega0, WALK_ON_INSIDE)
 
