@@ -11,12 +11,12 @@ import pytest
 
 from pushrecovery import BodyConfig, PushConfig, Scenario, SimConfig, simulate
 from pushrecovery.api import make_controller
+from pushrecovery.body.anthropometry import HIP_JOINT_X
 from pushrecovery.body.character import make_character
 from pushrecovery.body.model import SOLE_TORSION_ARM
 from pushrecovery.body.names import leg_bodies
 from pushrecovery.control import recovery
 from pushrecovery.control.base import STANDING, STEP_LEFT, STEP_RIGHT
-from pushrecovery.control.recovery import RecoveryController
 from pushrecovery.data.scenario import trial_sim_config
 from pushrecovery.params import default_params
 from pushrecovery.push.push import resolve_push
@@ -312,7 +312,7 @@ def test_the_trailing_leg_walks_on_over_the_lead_foot(character):
     walked, lead = (0, 1) if second["foot"] == "right" else (1, 0)  # foot_pos: right, left
     fwd = rec.foot_pos[k, walked, 1] - rec.foot_pos[k, lead, 1]  # the body faces +y
     side = abs(rec.foot_pos[k, walked, 0] - rec.foot_pos[k, lead, 0])
-    hip_width = RecoveryController(character, default_params(), 1.0, 0.005).hip_width
+    hip_width = 2 * HIP_JOINT_X * 1.70  # RecoveryController.hip_width of the 1.70 m body
     assert fwd > 0.1
     assert side == pytest.approx(recovery.WALK_ON_WIDTH * hip_width, abs=0.015)
     assert walk.summary["final_com_displacement_m"] > stop.summary["final_com_displacement_m"] + 0.1

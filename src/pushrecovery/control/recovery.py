@@ -250,7 +250,6 @@ class RecoveryController(Controller):
         self.planted_xy: dict[str, np.ndarray] = {}
         self.closed = False  # one closing step per recovery
         self._walk_tried = False  # the walk-on test has decided since the last touch-down
-        self._walk_on_step = False  # the step under way is a walk-on
         self._shift: str | None = None  # trailing foot of a weight shift before a closing step
         self._shift_t0 = 0.0
         self._decided: float | None = None  # when a step from standing was decided (step_delay)
@@ -379,14 +378,15 @@ class RecoveryController(Controller):
                 # (BENCHMARKS.md, "Session 19": 2 runs of validate never came to rest)
                 plan = dataclasses.replace(plan, duration=step_time(self.p.a2, self.p.b2, 0.0))
             if walk_on:
-                plan = dataclasses.replace(plan, target=self._walk_on_target(side, plan.target, sole[stance]))
+                plan = dataclasses.replace(
+                    plan, target=self._walk_on_target(side, plan.target, sole[stance]), walk_on=True
+                )
             if plan.duration < self.p.T_f:
                 if not must_step:
                     return False  # micro-step filter
                 # the CoM is outside the support: a slow body must step too, taking T_f
                 plan = dataclasses.replace(plan, duration=self.p.T_f)
         self.plan = plan
-        self._walk_on_step = walk_on
         self._decided = None
         self._ds_pel = None
         self._hold = None
@@ -666,7 +666,7 @@ class RecoveryController(Controller):
                 self.plan.crossover,
                 capture=self._capture(com, v_body, sole[st], self.plan.duration * (1.0 - self.traj.phase(t))),
             )
-            self.traj.retarget(self._walk_on_target(sw, new.target, sole[st]) if self._walk_on_step else new.target)
+            self.traj.retarget(self._walk_on_target(sw, new.target, sole[st]) if self.plan.walk_on else new.target)
             self.plan = self.traj.plan
         x_sole = self.traj.position(t)
         yaw_f = self.yaw

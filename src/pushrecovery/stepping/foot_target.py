@@ -29,6 +29,8 @@ class StepPlan:
         duration: StepTime [s].
         crossover: the swing leg crosses in front of the stance leg.
         closing: a closing step bringing the feet together.
+        walk_on: the trailing leg walking on after a step (it lands a walking step's width
+            beside the lead foot, :meth:`RecoveryController._walk_on_target`).
     """
 
     side: str
@@ -37,6 +39,7 @@ class StepPlan:
     duration: float
     crossover: bool
     closing: bool = False
+    walk_on: bool = False
 
     @property
     def length(self) -> float:

@@ -18,6 +18,8 @@ contact.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from pushrecovery.stepping.foot_target import StepPlan, heading_frame
@@ -91,7 +93,7 @@ class SwingTrajectory:
     def retarget(self, target: np.ndarray) -> None:
         """Move the landing point (the path keeps its start and timing)."""
         p = self.plan
-        self.plan = StepPlan(p.side, p.start, np.asarray(target, float), p.duration, p.crossover, p.closing)
+        self.plan = dataclasses.replace(p, target=np.asarray(target, float))
         self.peak = self._peak_gain * (0.15 * self.plan.length + 0.03 * self._height)
 
     def phase(self, t: float) -> float:
