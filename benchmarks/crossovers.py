@@ -1,7 +1,7 @@
 """Crossover steps on the trials: how often the body falls when it crosses over.
 
     python benchmarks/crossovers.py [--crossover-speed V] [--intensity H|all] [--angles 0,45,135,180]
-                                    [--by-dv] [--workers 2] [--trials PATH]
+                                    [--by-dv] [--dither K] [--workers 2] [--trials PATH]
 
 Simulates the side and oblique trials (0, 45, 135 and 180 deg, or ``--angles``) of one
 intensity (or all) with the shipped parameters, ``crossover_speed`` replaced by V (default
@@ -10,6 +10,11 @@ runs not at rest, trials where both people and simulation stepped, how many of t
 simulation began with a crossover, the step-type agreement with the people's
 ``CrossoverIndex`` there, and the mean error of the whole-trial peak CoM speed there
 (simulated - measured).
+
+``--dither K`` runs the same trials K more times with a perceived-velocity noise of 1 mm/s
+(seeds 0..K-1) and prints the falls and runs not at rest of each and their mean ± s.d.
+over all K + 1 runs: near a step decision the closed loop is chaotic, and a difference in
+falls smaller than that spread is not a difference.
 
 ``--by-dv`` also runs the same trials with the shipped parameters (side steps) and prints,
 per band of the push's velocity change (impulse / mass), for both: the runs that stepped
@@ -25,10 +30,13 @@ import dataclasses
 import sys
 import time
 
+import numpy as np
+
 from pushrecovery.analysis.validate import run_validation, summarize
 from pushrecovery.data.trials import load_trials
 from pushrecovery.errors import PushRecoveryError
 from pushrecovery.params import default_params
+from pushrecovery.sim.variability import Variability
 
 LATERAL = (0.0, 45.0, 135.0, 180.0)
 #: bands of the push's velocity change impulse / mass [m/s] for --by-dv
@@ -88,6 +96,7 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--intensity", choices=("L", "M", "H", "all"), default="H")
     ap.add_argument("--angles", default=",".join(f"{a:g}" for a in LATERAL))
     ap.add_argument("--by-dv", action="store_true")
+    ap.add_argument("--dither", type=int, default=0, metavar="K")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--trials", default=None)
     a = ap.parse_args(argv)
@@ -106,6 +115,12 @@ def main(argv: list[str]) -> int:
         results = run_validation(trials, params, workers=a.workers)
         wall = time.perf_counter() - t0
         shipped = run_validation(trials, default_params(), workers=a.workers) if a.by_dv else None
+        if a.dither < 0:
+            raise PushRecoveryError(f"--dither = {a.dither}: must be >= 0 runs")
+        dithered = [
+            run_validation(trials, params, workers=a.workers, variability=Variability(seed=k, velocity_noise=0.001))
+            for k in range(a.dither)
+        ]
     except PushRecoveryError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -119,6 +134,14 @@ def main(argv: list[str]) -> int:
         f"| {a.crossover_speed:g} | {f['n']} | {f['fell']} | {f['not_rest']} | {f['both']} | {f['crossed']} | "
         f"{f['agree']:.3f} | {f['peak_bias']:+.3f} | {wall:.0f} |"
     )
+    if dithered:
+        runs = [f] + [row_figures(r, params) for r in dithered]
+        print()
+        for k, g in enumerate(runs[1:]):
+            print(f"dither seed {k}: falls {g['fell']}, not at rest {g['not_rest']}")
+        for key, label in (("fell", "falls"), ("not_rest", "not at rest")):
+            v = np.array([g[key] for g in runs], float)
+            print(f"{label} over {len(runs)} runs: {v.mean():.1f} ± {v.std(ddof=1):.1f}")
     if shipped is not None:
         print()
         print(

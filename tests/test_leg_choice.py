@@ -28,8 +28,18 @@ def test_a_slow_sideways_motion_is_a_side_step_of_the_loaded_leg():
 def test_a_fast_sideways_motion_is_a_crossover_of_the_unloaded_leg():
     assert choose([1.2, 0.0]) == ("l", True)
     assert choose([-1.2, 0.0]) == ("r", True)
-    # above the crossover speed the step is lateral even where the motion is mostly forward
-    assert choose([1.2, 4.0]) == ("l", True)
+
+
+def test_the_crossover_speed_does_not_make_a_forward_motion_lateral():
+    # sideways 1.2 m/s, above the crossover speed, but 0.3 of the forward speed: a forward
+    # step by the foot behind along the motion, as with crossovers off (the threshold only
+    # picks the kind of a lateral step)
+    assert choose([1.2, 4.0]) == choose([1.2, 4.0], crossover_speed=math.inf) == ("l", False)
+    assert choose([1.2, 4.0], ratio=0.25) == ("l", True)  # lateral by the ratio: a crossover
+
+
+def test_an_infinite_crossover_speed_never_crosses_over():
+    assert choose([5.0, 0.0], crossover_speed=math.inf) == ("r", False)
 
 
 def test_the_lateral_ratio_decides_between_a_side_and_a_forward_step():

@@ -203,6 +203,22 @@ def test_crossover_steps_recover_the_high_median_push_without_the_legs_overlappi
     assert watch.min_distance > -0.01, f"legs overlapped by {-watch.min_distance * 1e3:.1f} mm"
 
 
+def test_only_the_first_step_of_a_response_crosses_over(character):
+    """A step from standing after a step is never a crossover, however fast the body moves
+    sideways (a re-step at a touch-down never is either): the same state that makes the
+    first step a crossover makes a later one a side step."""
+    params = dataclasses.replace(default_params(), crossover_speed=0.05)
+    ctrl = make_controller(Scenario(params=params), character)
+    sole = {"r": np.array([0.09, 0.06]), "l": np.array([-0.09, 0.06])}
+    fz = {"r": 350.0, "l": 350.0}
+    vel, com = np.array([0.5, 0.0, 0.0]), np.array([0.0, 0.0, 0.95])
+    assert not ctrl.sm.stepped
+    assert ctrl._choose(vel, fz, sole, com) == ("l", True)
+    ctrl.sm.begin("l")  # a step has started: from now on the body has stepped
+    assert ctrl.sm.stepped
+    assert ctrl._choose(vel, fz, sole, com) == ("r", False)
+
+
 def test_leg_contact_is_on_by_default():
     m = make_character(BodyConfig()).model
     thigh_r, thigh_l = m.geom("thigh_r_geom").id, m.geom("thigh_l_geom").id

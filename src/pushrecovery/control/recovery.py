@@ -333,7 +333,13 @@ class RecoveryController(Controller):
         """Swing leg and whether the step is a crossover, from where the CoM heads
         (:func:`pushrecovery.stepping.leg_choice.choose_leg`)."""
         ratio = RESTEP_LATERAL_RATIO if self.sm.stepped else LATERAL_RATIO
-        return choose_leg(vel, sole, com, fz, self.yaw, self.hip_width, ratio, self.p.crossover_speed)
+        # Only the first step of a response may cross over (people's CrossoverIndex marks
+        # that step). A step from standing after a step never does, as a re-step at a
+        # touch-down never does. With every lateral first step a crossover, letting later
+        # steps of a slow body cross over too made 43 +- 6 falls of the 214 high side and
+        # oblique trials, against 15 +- 3 (BENCHMARKS.md, "Session 31").
+        cross_speed = math.inf if self.sm.stepped else self.p.crossover_speed
+        return choose_leg(vel, sole, com, fz, self.yaw, self.hip_width, ratio, cross_speed)
 
     def _start_step(self, side, crossover, t, d, com, vel, sole, closing=False, must_step=False, walk_on=False):
         stance = other(side)

@@ -5,9 +5,12 @@ Pure functions of the horizontal state at the step decision, in the body's headi
 (:func:`pushrecovery.stepping.foot_target.heading_frame`; ``right`` is the body's right):
 
 * a *lateral* step, when the CoM's sideways speed v_r exceeds ``lateral_ratio`` times its
-  forward/backward speed or the crossover speed: the CoM loads the leg on the side of
-  motion. Slower than ``crossover_speed`` that loaded leg steps straight out (a side step);
-  faster, the unloaded leg crosses in front of it (a crossover). From a wide stance with
+  forward/backward speed: the CoM loads the leg on the side of motion. Slower than
+  ``crossover_speed`` that loaded leg steps straight out (a side step); faster, the
+  unloaded leg crosses in front of it (a crossover). The crossover speed chooses between
+  the two kinds of lateral step only: it does not make a step lateral (until session 31 a
+  sideways speed above it did, so that a low threshold turned slow backward re-steps
+  with a little sideways drift into crossovers). From a wide stance with
   the CoM already past the middle of the feet, the trailing foot steps in under the body;
   from crossed legs, the leg behind uncrosses.
 * a *forward / backward* step otherwise: the foot farther behind along the motion steps;
@@ -57,11 +60,12 @@ def choose_leg(
         hip_width: lateral distance between the hip joints [m].
         lateral_ratio: sideways / forward speed ratio above which the step is lateral
             (:data:`LATERAL_RATIO`, or :data:`RESTEP_LATERAL_RATIO` after a step).
-        crossover_speed: sideways CoM speed [m/s] above which a lateral step crosses over.
+        crossover_speed: sideways CoM speed [m/s] above which a lateral step crosses over
+            (``math.inf``: never).
     """
     fwd, right = heading_frame(yaw)
     v_r = float(vel[:2] @ right)
-    if abs(v_r) > lateral_ratio * abs(float(vel[:2] @ fwd)) or abs(v_r) > crossover_speed:
+    if abs(v_r) > lateral_ratio * abs(float(vel[:2] @ fwd)):
         # Lateral: the CoM loads the leg on the side of motion. Fast, the unloaded leg
         # crosses in front of it (crossover); slower, the loaded leg steps straight
         # out (a side step: lifting it puts the body on the other foot, which falls
