@@ -103,6 +103,8 @@ def main(argv: list[str]) -> int:
     try:
         if not a.crossover_speed >= 0.0:
             raise PushRecoveryError(f"--crossover-speed = {a.crossover_speed}: must be >= 0 m/s")
+        if a.dither < 0:
+            raise PushRecoveryError(f"--dither = {a.dither}: must be >= 0 runs")
         try:
             angles = {float(v) for v in a.angles.split(",")}
         except ValueError:
@@ -115,8 +117,6 @@ def main(argv: list[str]) -> int:
         results = run_validation(trials, params, workers=a.workers)
         wall = time.perf_counter() - t0
         shipped = run_validation(trials, default_params(), workers=a.workers) if a.by_dv else None
-        if a.dither < 0:
-            raise PushRecoveryError(f"--dither = {a.dither}: must be >= 0 runs")
         dithered = [
             run_validation(trials, params, workers=a.workers, variability=Variability(seed=k, velocity_noise=0.001))
             for k in range(a.dither)

@@ -9,8 +9,8 @@ Pure functions of the horizontal state at the step decision, in the body's headi
   ``crossover_speed`` that loaded leg steps straight out (a side step); faster, the
   unloaded leg crosses in front of it (a crossover). The crossover speed chooses between
   the two kinds of lateral step only: it does not make a step lateral (until session 31 a
-  sideways speed above it did, so that a low threshold turned slow backward re-steps
-  with a little sideways drift into crossovers). From a wide stance with
+  sideways speed above it did, so that a low threshold turned a slow backward step from
+  standing after a step, with a little sideways drift, into a crossover). From a wide stance with
   the CoM already past the middle of the feet, the trailing foot steps in under the body;
   from crossed legs, the leg behind uncrosses.
 * a *forward / backward* step otherwise: the foot farther behind along the motion steps;
